@@ -1,0 +1,139 @@
+"""Robot models: a URDF (parsed with yourdfpy) plus robot.json (tool frame, home pose, limits, dwell times)."""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import yourdfpy
+
+from app.errors import RobotError
+from app.paths import ROBOTS_DIR
+
+KINEMATIC_TYPES = ("articulated", "scara")
+
+
+@dataclass(frozen=True, kw_only=True)
+class Robot:
+    """A 4-DoF arm as the planner sees it; joint vectors `q` have shape (4,), rad or m (prismatic)."""
+
+    name: str
+    directory: Path
+    urdf_path: Path
+    base_link: str
+    tool_frame: str
+    kinematic_type: str
+    joint_names: tuple[str, ...]
+    joint_types: tuple[str, ...]
+    q_lower: np.ndarray
+    q_upper: np.ndarray
+    velocity_limits: np.ndarray
+    acceleration_limits: np.ndarray
+    home_q: np.ndarray
+    approach_height: float
+    approach_time_s: float
+    grip_dwell_s: float
+    release_dwell_s: float
+    drop_clearance: float
+
+    def within_limits(self, q: np.ndarray, tol: float = 1e-9) -> bool:
+        """True when every joint of `q` (..., 4) lies inside its position limits."""
+        q = np.asarray(q)
+        return bool(np.all(q >= self.q_lower - tol) and np.all(q <= self.q_upper + tol))
+
+    def to_dict(self) -> dict:
+        """Plain-JSON description (limits as lists of floats)."""
+        return {
+            "model": self.name,
+            "tool_frame": self.tool_frame,
+            "joint_names": list(self.joint_names),
+            "limits": {
+                "position": [[float(lo), float(hi)] for lo, hi in zip(self.q_lower, self.q_upper, strict=True)],
+                "velocity": [float(v) for v in self.velocity_limits],
+                "acceleration": [float(a) for a in self.acceleration_limits],
+            },
+        }
+
+
+def available_robots() -> list[str]:
+    """Names of the robot folders under robots/ that hold a robot.json."""
+    return sorted(p.parent.name for p in ROBOTS_DIR.glob("*/robot.json"))
+
+
+def _positive(spec: dict, key: str, where: str) -> float:
+    value = spec.get(key)
+    if not isinstance(value, int | float) or isinstance(value, bool) or not np.isfinite(value) or value <= 0:
+        raise RobotError(f"{where}: {key} must be a positive number, got {value!r}")
+    return float(value)
+
+
+def load_robot(name: str, robots_dir: Path = ROBOTS_DIR) -> Robot:
+    """Load robots/<name>/robot.json and its URDF; limits come from the URDF, accelerations from the JSON."""
+    directory = robots_dir / name
+    spec_path = directory / "robot.json"
+    if not spec_path.is_file():
+        known = ", ".join(available_robots()) or "none"
+        raise RobotError(f"unknown robot {name!r} (known: {known})")
+    where = str(spec_path)
+    try:
+        spec = json.loads(spec_path.read_text())
+    except (OSError, json.JSONDecodeError) as exc:
+        raise RobotError(f"{where}: cannot read: {exc}") from None
+    urdf_path = directory / spec.get("urdf", "robot.urdf")
+    try:
+        urdf = yourdfpy.URDF.load(str(urdf_path), load_meshes=False, build_collision_scene_graph=False)
+    except Exception as exc:  # yourdfpy raises many kinds; all mean "unusable URDF"
+        raise RobotError(f"{urdf_path}: cannot parse URDF: {exc}") from None
+
+    joints = {j.name: j for j in urdf.robot.joints}
+    names = tuple(urdf.actuated_joint_names)
+    if len(names) != 4:
+        raise RobotError(f"{urdf_path}: expected 4 actuated joints, found {len(names)}")
+    lower, upper, vel, types = [], [], [], []
+    for n in names:
+        j = joints[n]
+        if j.limit is None or j.limit.lower is None or j.limit.upper is None or not j.limit.velocity:
+            raise RobotError(f"{urdf_path}: joint {n} needs position and velocity limits")
+        lower.append(j.limit.lower)
+        upper.append(j.limit.upper)
+        vel.append(j.limit.velocity)
+        types.append(j.type)
+
+    tool_frame = spec.get("tool_frame", "tool")
+    if tool_frame not in urdf.link_map:
+        raise RobotError(f"{where}: tool_frame {tool_frame!r} is not a link of {urdf_path.name}")
+    kinematic_type = spec.get("kinematic_type")
+    if kinematic_type not in KINEMATIC_TYPES:
+        raise RobotError(f"{where}: kinematic_type must be one of {KINEMATIC_TYPES}, got {kinematic_type!r}")
+    acc = np.asarray(spec.get("acceleration_limits", []), dtype=float)
+    home = np.asarray(spec.get("home_q", []), dtype=float)
+    for key, arr in (("acceleration_limits", acc), ("home_q", home)):
+        if arr.shape != (4,) or not np.all(np.isfinite(arr)):
+            raise RobotError(f"{where}: {key} must be 4 finite numbers")
+    if np.any(acc <= 0):
+        raise RobotError(f"{where}: acceleration_limits must be positive")
+    robot = Robot(
+        name=name,
+        directory=directory,
+        urdf_path=urdf_path,
+        base_link=spec.get("base_link", "base_link"),
+        tool_frame=tool_frame,
+        kinematic_type=kinematic_type,
+        joint_names=names,
+        joint_types=tuple(types),
+        q_lower=np.asarray(lower, dtype=float),
+        q_upper=np.asarray(upper, dtype=float),
+        velocity_limits=np.asarray(vel, dtype=float),
+        acceleration_limits=acc,
+        home_q=home,
+        approach_height=_positive(spec, "approach_height", where),
+        approach_time_s=_positive(spec, "approach_time_s", where),
+        grip_dwell_s=_positive(spec, "grip_dwell_s", where),
+        release_dwell_s=_positive(spec, "release_dwell_s", where),
+        drop_clearance=_positive(spec, "drop_clearance", where),
+    )
+    if not robot.within_limits(home):
+        raise RobotError(f"{where}: home_q is outside the joint limits")
+    return robot

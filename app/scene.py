@@ -1,0 +1,379 @@
+"""Scene files (format sortcell.scene/1): loading, validation and random paper-like scenes.
+
+A scene is pure data: where the arm stands, the belt, the bins and the cubes at t = 0. Validation here
+needs no kinematics; whether bins and cubes are within reach is checked when the problem is built.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+from dataclasses import dataclass
+from functools import cache
+from pathlib import Path
+from typing import Any
+
+import jsonschema
+import numpy as np
+
+from app.errors import SceneError
+from app.paths import DEFAULT_SCENE, ROBOTS_DIR
+
+SCENE_FORMAT = "sortcell.scene/1"
+SCHEMA_PATH = Path(__file__).parent / "schemas" / "scene.schema.json"
+ON_BELT_TOL = 1e-3  # m: how far a cube's centre may sit off the belt's top surface or edges
+
+NAMED_COLORS: dict[str, tuple[float, float, float]] = {
+    "green": (0.18, 0.70, 0.25),
+    "blue": (0.15, 0.40, 0.90),
+    "red": (0.88, 0.15, 0.15),
+    "yellow": (0.95, 0.85, 0.15),
+    "orange": (0.95, 0.55, 0.10),
+    "purple": (0.55, 0.25, 0.75),
+    "grey": (0.55, 0.55, 0.55),
+    "gray": (0.55, 0.55, 0.55),
+    "black": (0.08, 0.08, 0.08),
+    "white": (0.95, 0.95, 0.95),
+    "brown": (0.55, 0.35, 0.18),
+}
+
+
+def color_rgb(color: str) -> tuple[float, float, float] | None:
+    """RGB in [0, 1] for a colour name or '#rrggbb'; None when it is neither."""
+    if color.lower() in NAMED_COLORS:
+        return NAMED_COLORS[color.lower()]
+    if len(color) == 7 and color[0] == "#":
+        try:
+            return tuple(int(color[i : i + 2], 16) / 255.0 for i in (1, 3, 5))  # type: ignore[return-value]
+        except ValueError:
+            return None
+    return None
+
+
+@dataclass(frozen=True, kw_only=True)
+class Material:
+    name: str
+    value: float
+    color: str
+    rgb: tuple[float, float, float]
+
+
+@dataclass(frozen=True, kw_only=True)
+class RobotPlacement:
+    model: str
+    base_xyz: np.ndarray  # (3,) m, world
+    base_yaw: float  # rad about world z
+
+
+@dataclass(frozen=True, kw_only=True)
+class Conveyor:
+    """A straight horizontal belt; `start_xyz` is the upstream end of its top surface, on the centre line."""
+
+    start_xyz: np.ndarray  # (3,) m, world
+    direction: np.ndarray  # (3,) unit, world
+    length: float  # m
+    width: float  # m
+    speed: float  # m/s
+
+    @property
+    def lateral(self) -> np.ndarray:
+        """(3,) unit vector across the belt, to the left of the direction of travel."""
+        return np.cross([0.0, 0.0, 1.0], self.direction)
+
+    @property
+    def top_z(self) -> float:
+        return float(self.start_xyz[2])
+
+    @property
+    def end_xyz(self) -> np.ndarray:
+        return self.start_xyz + self.length * self.direction
+
+    def along(self, p_world: np.ndarray) -> np.ndarray:
+        """Distance (m) of points (..., 3) along the belt from its start."""
+        return (np.asarray(p_world) - self.start_xyz) @ self.direction
+
+    def across(self, p_world: np.ndarray) -> np.ndarray:
+        """Signed distance (m) of points (..., 3) from the belt's centre line."""
+        return (np.asarray(p_world) - self.start_xyz) @ self.lateral
+
+
+@dataclass(frozen=True, kw_only=True)
+class Bin:
+    material: str
+    center_xyz: np.ndarray  # (3,) m, world: centre of the box
+    size_xyz: np.ndarray  # (3,) m
+
+    @property
+    def top_z(self) -> float:
+        return float(self.center_xyz[2] + self.size_xyz[2] / 2)
+
+
+@dataclass(frozen=True, kw_only=True)
+class Cube:
+    id: str
+    material: str
+    xyz: np.ndarray  # (3,) m, world: centre at t = 0
+    size: float  # m, edge length
+
+
+@dataclass(frozen=True, kw_only=True)
+class Scene:
+    """A validated cell. `data` is the scene exactly as its file has it (for export)."""
+
+    name: str
+    source: str
+    robot: RobotPlacement
+    conveyor: Conveyor
+    materials: dict[str, Material]
+    bins: tuple[Bin, ...]
+    cubes: tuple[Cube, ...]
+    data: dict[str, Any]
+
+    def cube_index(self, cube_id: str) -> int:
+        for i, c in enumerate(self.cubes):
+            if c.id == cube_id:
+                return i
+        raise SceneError(f"{self.source}: no cube with id {cube_id!r}")
+
+    def bin_index(self, material: str) -> int:
+        for b, bn in enumerate(self.bins):
+            if bn.material == material:
+                return b
+        raise SceneError(f"{self.source}: no bin for material {material!r}")
+
+    def value_of(self, cube: Cube) -> float:
+        return self.materials[cube.material].value
+
+    def p_world_cube(self, i: int, t: np.ndarray | float) -> np.ndarray:
+        """Centre of cube i at time(s) t (s) while it rides the belt: (3,) or (N, 3) m."""
+        t = np.asarray(t, dtype=float)
+        return self.cubes[i].xyz + (self.conveyor.speed * t)[..., None] * self.conveyor.direction
+
+    def leave_time(self, i: int) -> float:
+        """Time (s) at which cube i's centre passes the belt's end and the cube is lost."""
+        along0 = float(self.conveyor.along(self.cubes[i].xyz))
+        return (self.conveyor.length - along0) / self.conveyor.speed
+
+    def with_speed(self, speed: float) -> Scene:
+        """The same cell with another belt speed (m/s), revalidated."""
+        data = copy.deepcopy(self.data)
+        data["conveyor"]["speed"] = speed
+        return scene_from_dict(data, source=self.source)
+
+    def with_robot(self, model: str) -> Scene:
+        data = copy.deepcopy(self.data)
+        data["robot"]["model"] = model
+        return scene_from_dict(data, source=self.source)
+
+
+@cache
+def _validator() -> jsonschema.Draft202012Validator:
+    return jsonschema.Draft202012Validator(json.loads(SCHEMA_PATH.read_text()))
+
+
+def _field(path: Any) -> str:
+    """JSON path like cubes[3].xyz from a jsonschema error path."""
+    out = ""
+    for part in path:
+        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
+    return out or "(top level)"
+
+
+def _reject_constant(name: str) -> Any:
+    raise ValueError(f"{name} is not a number JSON allows")
+
+
+def load_scene(path: str | Path) -> Scene:
+    """Read and validate a scene file; every problem raises SceneError naming the file and the field."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise SceneError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    try:
+        data = json.loads(text, parse_constant=_reject_constant)
+    except json.JSONDecodeError as exc:
+        raise SceneError(f"{path}: not valid JSON: {exc.msg} at line {exc.lineno} column {exc.colno}") from None
+    except ValueError as exc:  # NaN / Infinity literals
+        raise SceneError(f"{path}: {exc}") from None
+    return scene_from_dict(data, source=str(path))
+
+
+def scene_from_dict(data: Any, *, source: str = "<scene>") -> Scene:
+    """Validate a scene given as parsed JSON and build the frozen Scene."""
+    errors = sorted(_validator().iter_errors(data), key=lambda e: (len(e.absolute_path), list(e.absolute_path)))
+    if errors:
+        err = errors[0]
+        raise SceneError(f"{source}: {_field(err.absolute_path)}: {err.message}")
+    _check_finite(data, source, "")
+    where = source
+
+    rob = data["robot"]
+    if not (ROBOTS_DIR / rob["model"] / "robot.json").is_file():
+        known = ", ".join(sorted(p.parent.name for p in ROBOTS_DIR.glob("*/robot.json")))
+        raise SceneError(f"{where}: robot.model: unknown robot {rob['model']!r} (known: {known})")
+    robot = RobotPlacement(
+        model=rob["model"], base_xyz=np.asarray(rob["base_xyz"], float), base_yaw=float(rob["base_yaw"])
+    )
+
+    conv = data["conveyor"]
+    direction = np.asarray(conv["direction"], float)
+    norm = float(np.linalg.norm(direction))
+    if norm < 1e-9:
+        raise SceneError(f"{where}: conveyor.direction: must not be the zero vector")
+    direction = direction / norm
+    if abs(direction[2]) > 1e-6:
+        raise SceneError(f"{where}: conveyor.direction: the belt must be horizontal (z component 0)")
+    conveyor = Conveyor(
+        start_xyz=np.asarray(conv["start_xyz"], float),
+        direction=direction,
+        length=float(conv["length"]),
+        width=float(conv["width"]),
+        speed=float(conv["speed"]),
+    )
+
+    materials: dict[str, Material] = {}
+    for name, m in data["materials"].items():
+        rgb = color_rgb(m["color"])
+        if rgb is None:
+            raise SceneError(
+                f"{where}: materials.{name}.color: unknown colour {m['color']!r} (use a name or #rrggbb)"
+            )
+        materials[name] = Material(name=name, value=float(m["value"]), color=m["color"], rgb=rgb)
+
+    bins: list[Bin] = []
+    seen_bins: set[str] = set()
+    for b, bd in enumerate(data["bins"]):
+        if bd["material"] not in materials:
+            raise SceneError(f"{where}: bins[{b}].material: unknown material {bd['material']!r}")
+        if bd["material"] in seen_bins:
+            raise SceneError(f"{where}: bins[{b}].material: a second bin for {bd['material']!r}")
+        seen_bins.add(bd["material"])
+        bins.append(
+            Bin(
+                material=bd["material"],
+                center_xyz=np.asarray(bd["center_xyz"], float),
+                size_xyz=np.asarray(bd["size_xyz"], float),
+            )
+        )
+
+    cubes: list[Cube] = []
+    seen_ids: set[str] = set()
+    for i, cd in enumerate(data["cubes"]):
+        field = f"cubes[{i}]"
+        if cd["id"] in seen_ids:
+            raise SceneError(f"{where}: {field}.id: duplicate cube id {cd['id']!r}")
+        seen_ids.add(cd["id"])
+        if cd["material"] not in materials:
+            raise SceneError(f"{where}: {field}.material: unknown material {cd['material']!r}")
+        if cd["material"] not in seen_bins:
+            raise SceneError(f"{where}: {field}.material: no bin for material {cd['material']!r}")
+        cube = Cube(id=cd["id"], material=cd["material"], xyz=np.asarray(cd["xyz"], float), size=float(cd["size"]))
+        _check_on_belt(cube, conveyor, f"{where}: {field}.xyz")
+        cubes.append(cube)
+
+    return Scene(
+        name=data["name"],
+        source=source,
+        robot=robot,
+        conveyor=conveyor,
+        materials=materials,
+        bins=tuple(bins),
+        cubes=tuple(cubes),
+        data=copy.deepcopy(data),
+    )
+
+
+def _check_finite(node: Any, source: str, field: str) -> None:
+    if isinstance(node, dict):
+        for k, v in node.items():
+            _check_finite(v, source, f"{field}.{k}" if field else k)
+    elif isinstance(node, list):
+        for i, v in enumerate(node):
+            _check_finite(v, source, f"{field}[{i}]")
+    elif isinstance(node, float) and not math.isfinite(node):
+        raise SceneError(f"{source}: {field}: must be a finite number")
+
+
+def _check_on_belt(cube: Cube, conveyor: Conveyor, where: str) -> None:
+    along = float(conveyor.along(cube.xyz))
+    across = float(conveyor.across(cube.xyz))
+    if not (-ON_BELT_TOL <= along <= conveyor.length + ON_BELT_TOL):
+        raise SceneError(
+            f"{where}: cube {cube.id!r} is not on the belt ({along:.3f} m along a {conveyor.length} m belt)"
+        )
+    if abs(across) > conveyor.width / 2 - cube.size / 2 + ON_BELT_TOL:
+        raise SceneError(
+            f"{where}: cube {cube.id!r} hangs over the belt's edge ({across:+.3f} m from its centre line)"
+        )
+    dz = cube.xyz[2] - (conveyor.top_z + cube.size / 2)
+    if abs(dz) > ON_BELT_TOL:
+        raise SceneError(
+            f"{where}: cube {cube.id!r} does not rest on the belt (z must be {conveyor.top_z + cube.size / 2:.4f})"
+        )
+
+
+# ------------------------------------------------------------------------------------ random scenes
+CUBE_SIZE = 0.025  # m, the paper's cubes
+CUBE_SPACING = 0.035  # m of belt per cube: dense enough that the arm can sort about half of them
+PAPER_CUBES = 9  # the paper's sets; their stretch of belt ends where the arm can already reach
+MIN_GAP = 1.5  # centre-to-centre distance between cubes, in cube sizes
+
+
+def random_scene_dict(
+    *, seed: int, n_cubes: int, robot: str | None = None, template: Scene | None = None
+) -> dict[str, Any]:
+    """A paper-like scene: the cell of `template` (default scenes/paper.json) with n random cubes.
+
+    Cubes lie at random on a stretch of belt whose length grows with their number (CUBE_SPACING each)
+    and which ends where the nine-cube stretch ends; for more cubes the belt is lengthened upstream.
+    So the arm can sort about half of them, whatever their number. Same seed, same scene.
+    """
+    if n_cubes < 1:
+        raise SceneError(f"--cubes must be at least 1, got {n_cubes}")
+    if n_cubes > 200:
+        raise SceneError(f"--cubes must be at most 200, got {n_cubes}")
+    template = template if template is not None else load_scene(DEFAULT_SCENE)
+    rng = np.random.default_rng(seed)
+    conv = template.conveyor
+    size = CUBE_SIZE
+    half = conv.width / 2 - size / 2 - 0.002
+    margin = 0.5 * size + 0.005
+    stretch_end = margin + PAPER_CUBES * CUBE_SPACING  # along the template's belt
+    stretch = n_cubes * CUBE_SPACING
+    extra = max(0.0, stretch - (stretch_end - margin))  # belt added upstream
+    start_xyz = conv.start_xyz - extra * conv.direction
+    placed: list[tuple[float, float]] = []
+    tries = 0
+    while len(placed) < n_cubes:
+        tries += 1
+        if tries > 200_000:
+            raise SceneError(f"--cubes {n_cubes}: cannot place that many cubes without overlap")
+        a = rng.uniform(extra + stretch_end - stretch, extra + stretch_end)
+        c = rng.uniform(-half, half)
+        if all((a - a2) ** 2 + (c - c2) ** 2 >= (MIN_GAP * size) ** 2 for a2, c2 in placed):
+            placed.append((a, c))
+    placed.sort(key=lambda ac: -ac[0])  # c1 is the most downstream: it arrives first
+    names = sorted(template.materials)
+    data = copy.deepcopy(template.data)
+    data["name"] = f"random-s{seed}-n{n_cubes}"
+    data["description"] = f"Random paper-like scene: seed {seed}, {n_cubes} cubes, cell of {template.name}."
+    if robot is not None:
+        data["robot"]["model"] = robot
+    data["conveyor"]["start_xyz"] = [round(float(x), 6) for x in start_xyz]
+    data["conveyor"]["length"] = round(conv.length + extra, 6)
+    data["cubes"] = []
+    for k, (a, c) in enumerate(placed):
+        p = start_xyz + a * conv.direction + c * conv.lateral
+        p[2] = conv.top_z + size / 2
+        data["cubes"].append(
+            {
+                "id": f"c{k + 1}",
+                "material": str(names[int(rng.integers(len(names)))]),
+                "xyz": [round(float(x), 5) for x in p],
+                "size": size,
+            }
+        )
+    scene_from_dict(data, source=data["name"])  # a generated scene must itself be valid
+    return data

@@ -1,0 +1,156 @@
+"""Inverse kinematics with placo and forward kinematics with yourdfpy, for a tool pointing straight down.
+
+This is the only module that imports placo. IK works in the robot's base frame; callers pass world-frame
+targets and the robot's placement in the world. FK uses a different library on purpose: it is the
+independent check of everything the IK produced.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import placo
+import yourdfpy
+
+from app.robot import Robot
+
+# Convergence thresholds: tight, because sampled trajectories are differentiated twice.
+IK_POSITION_TOL = 1e-7  # m
+IK_AXIS_TOL = 1e-6  # |z_tool - z_down|, about the angle in rad
+IK_MAX_ITERATIONS = 40
+TOOL_DOWN_WORLD = np.array([0.0, 0.0, -1.0])
+
+
+def T_world_base_from(base_xyz: np.ndarray, base_yaw: float) -> np.ndarray:
+    """(4, 4) pose of a robot base placed at `base_xyz` (m) turned by `base_yaw` (rad) about world z."""
+    c, s = math.cos(base_yaw), math.sin(base_yaw)
+    T = np.eye(4)
+    T[:3, :3] = [[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]
+    T[:3, 3] = base_xyz
+    return T
+
+
+class Kinematics:
+    """IK and FK of one robot at one placement. Holds solver state, so use one instance per thread."""
+
+    def __init__(self, robot: Robot, base_xyz: np.ndarray, base_yaw: float) -> None:
+        self.robot = robot
+        self.T_world_base = T_world_base_from(np.asarray(base_xyz, dtype=float), float(base_yaw))
+        self._R_base_world = self.T_world_base[:3, :3].T
+        self._p_world_base = self.T_world_base[:3, 3].copy()
+
+        self._placo = placo.RobotWrapper(str(robot.urdf_path), placo.Flags.ignore_collisions)
+        self._solver = placo.KinematicsSolver(self._placo)
+        self._solver.mask_fbase(True)
+        self._position_task = self._solver.add_position_task(robot.tool_frame, np.zeros(3))
+        self._position_task.configure("tool_position", "soft", 1.0)
+        # The tool's own z axis points out of the suction cup; align it with world down.
+        self._axis_task = self._solver.add_axisalign_task(
+            robot.tool_frame, np.array([0.0, 0.0, 1.0]), TOOL_DOWN_WORLD.copy()
+        )
+        self._axis_task.configure("tool_down", "soft", 1.0)
+
+        self._urdf = yourdfpy.URDF.load(str(robot.urdf_path), load_meshes=False, build_collision_scene_graph=False)
+
+    # ----------------------------------------------------------------------------------------- IK
+    def ik(self, p_world_tool: np.ndarray, q_seed: np.ndarray | None = None) -> np.ndarray | None:
+        """Joint vector (4,) that puts the tool at `p_world_tool` (3,) m pointing down, or None.
+
+        Tries `q_seed` first (a warm start keeps the same elbow branch along a path), then geometric
+        seeds; of the seeds that converge within the joint limits it keeps the one closest to `q_seed`
+        (or to home).
+        """
+        p_world_tool = np.asarray(p_world_tool, dtype=float)
+        if p_world_tool.shape != (3,) or not np.all(np.isfinite(p_world_tool)):
+            raise ValueError(f"p_world_tool must be 3 finite numbers, got {p_world_tool!r}")
+        p_base = self._R_base_world @ (p_world_tool - self._p_world_base)
+        if q_seed is not None:
+            q = self._solve_from(np.asarray(q_seed, dtype=float), p_base)
+            if q is not None:
+                return q
+        reference = self.robot.home_q if q_seed is None else np.asarray(q_seed, dtype=float)
+        best, best_dist = None, math.inf
+        for seed in self._geometric_seeds(p_base):
+            q = self._solve_from(seed, p_base)
+            if q is not None:
+                dist = float(np.linalg.norm(q - reference))
+                if dist < best_dist:
+                    best, best_dist = q, dist
+        return best
+
+    def _geometric_seeds(self, p_base: np.ndarray) -> list[np.ndarray]:
+        """Starting joint vectors near the right answer: base yaw toward the target, both elbow branches."""
+        yaw = math.atan2(p_base[1], p_base[0])
+        home = self.robot.home_q
+        if self.robot.kinematic_type == "scara":
+            return [np.array([yaw - s * 0.6, s * 1.2, home[2], home[3]]) for s in (1.0, -1.0)]
+        return [
+            np.array([yaw, 0.3, 0.6, -0.9]),
+            np.array([yaw, 0.9, 0.1, -1.0]),
+            np.array([yaw, -0.2, 1.4, -1.2]),
+        ]
+
+    def _solve_from(self, q0: np.ndarray, p_base: np.ndarray) -> np.ndarray | None:
+        q0 = np.clip(q0, self.robot.q_lower, self.robot.q_upper)
+        for name, value in zip(self.robot.joint_names, q0, strict=True):
+            self._placo.set_joint(name, float(value))
+        self._placo.update_kinematics()
+        self._position_task.target_world = p_base
+        frame = self.robot.tool_frame
+        for _ in range(IK_MAX_ITERATIONS):
+            try:
+                self._solver.solve(True)
+            except RuntimeError:  # placo's QPError: the step is infeasible from here
+                return None
+            self._placo.update_kinematics()
+            T = self._placo.get_T_world_frame(frame)
+            if (
+                np.linalg.norm(T[:3, 3] - p_base) < IK_POSITION_TOL
+                and np.linalg.norm(T[:3, 2] - TOOL_DOWN_WORLD) < IK_AXIS_TOL
+            ):
+                # One more step once converged: quadratic convergence takes the error to ~1e-14, which
+                # keeps twice-differentiated trajectories free of solver noise.
+                self._solver.solve(True)
+                self._placo.update_kinematics()
+                q = np.array([self._placo.get_joint(n) for n in self.robot.joint_names])
+                return q if self.robot.within_limits(q) else None
+        return None
+
+    def ik_path(self, p_world_tool: np.ndarray, q_start: np.ndarray | None = None) -> np.ndarray:
+        """IK along a densely sampled path (N, 3) m, each point warm-started from the last.
+
+        Returns (N, 4) joint vectors, NaN rows where IK failed.
+        """
+        p_world_tool = np.asarray(p_world_tool, dtype=float)
+        out = np.full((len(p_world_tool), 4), np.nan)
+        q_prev = q_start
+        for n, p in enumerate(p_world_tool):
+            q = self.ik(p, q_prev)
+            if q is not None:
+                out[n] = q
+                q_prev = q
+        return out
+
+    # ----------------------------------------------------------------------------------------- FK
+    def fk(self, q: np.ndarray) -> np.ndarray:
+        """(4, 4) world pose of the tool frame for joint vector `q` (4,), by yourdfpy."""
+        q = np.asarray(q, dtype=float)
+        if q.shape != (4,):
+            raise ValueError(f"q must have shape (4,), got {q.shape}")
+        self._urdf.update_cfg(q)
+        T_base_tool = self._urdf.get_transform(self.robot.tool_frame, self.robot.base_link)
+        return self.T_world_base @ T_base_tool
+
+    def fk_positions(self, qs: np.ndarray) -> np.ndarray:
+        """(N, 3) world tool positions for joint vectors (N, 4)."""
+        qs = np.asarray(qs, dtype=float)
+        return np.array([self.fk(q)[:3, 3] for q in qs]).reshape(len(qs), 3)
+
+    def link_poses(self, q: np.ndarray) -> dict[str, np.ndarray]:
+        """World (4, 4) pose of every link for `q`: what a viewer needs to draw the arm."""
+        self._urdf.update_cfg(np.asarray(q, dtype=float))
+        return {
+            name: self.T_world_base @ self._urdf.get_transform(name, self.robot.base_link)
+            for name in self._urdf.link_map
+        }

@@ -1,0 +1,308 @@
+"""The precomputed planning problem of one scene: IK along every cube's path, once, then timing tables.
+
+Planners never call IK. Time is discretised on a grid (`grid_dt`); a pick is identified by its cube and
+the grid index k of its contact time t_k. For every pick the tables hold the latest time the arm may
+leave each source (home or a bin) and still meet the cube at t_k, and the time the pick finishes
+(cube released into its bin). Evaluating a plan is then a few array lookups per pick.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from app.errors import SceneError
+from app.kinematics import Kinematics
+from app.robot import Robot, load_robot
+from app.scene import Scene
+from app.timing import movej_duration
+
+HOME = 0  # source index of the home pose; bin b is source b + 1
+# Belt tracking near the edge of the workspace can need fast joint motion for a slow tool: a pick
+# counts as feasible only if its estimated tracking joint rates stay below this share of the limits.
+TRACKING_LIMIT_SHARE = 0.8
+
+
+@dataclass(frozen=True, kw_only=True)
+class ProblemSettings:
+    """How finely the planner discretises contact times."""
+
+    grid_dt: float = 0.1  # s; approach, grip and lift durations must be whole multiples of it
+
+
+@dataclass(frozen=True, kw_only=True)
+class Pick:
+    """One scheduled pick: contact at grid index k; times in s from the start of the cycle."""
+
+    cube: int
+    k: int
+    source: int  # where the arm came from (HOME or bin + 1)
+    depart: float  # latest time it may leave the source and still be on time
+    t_start: float  # time it actually starts moving (= when the previous pick finished)
+    t_contact: float
+    t_release: float  # tool arrives over the bin and lets go
+    t_finish: float  # release dwell over: the arm is free
+
+
+@dataclass(frozen=True, kw_only=True)
+class Decoded:
+    """A plan decoded against the tables: the picks made, the cubes skipped and the value sorted."""
+
+    picks: tuple[Pick, ...]
+    skipped: tuple[tuple[int, str], ...]  # (cube index, reason)
+    value: float
+
+    @property
+    def cycle_time(self) -> float:
+        return self.picks[-1].t_finish if self.picks else 0.0
+
+
+def _steps(duration: float, dt: float, what: str) -> int:
+    n = round(duration / dt)
+    if n < 1 or abs(n * dt - duration) > 1e-9:
+        raise SceneError(f"{what} ({duration} s) must be a whole multiple of the planning grid ({dt} s)")
+    return n
+
+
+def reach_interval(kin: Kinematics, points: np.ndarray, k_start: int) -> tuple[np.ndarray, int, int]:
+    """IK along points (K, 3) m, walking out from index `k_start` with warm starts until IK fails.
+
+    Returns (q (K, 4) with NaN outside, first, last) where [first, last] is the reachable run around
+    k_start; (first, last) = (0, -1) when nothing around it is reachable. The reachable set along a
+    straight line through the workspace is one interval; the walk finds it with one failure per end.
+    """
+    K = len(points)
+    q = np.full((K, 4), np.nan)
+    q0 = kin.ik(points[k_start])
+    if q0 is None:
+        # The closest point may be inside an inner hole of the workspace: look along the whole line.
+        for k in range(0, K, 5):
+            q0 = kin.ik(points[k])
+            if q0 is not None:
+                k_start = k
+                break
+        else:
+            return q, 0, -1
+    q[k_start] = q0
+    last = k_start
+    for k in range(k_start + 1, K):
+        qk = kin.ik(points[k], q[k - 1])
+        if qk is None:
+            break
+        q[k], last = qk, k
+    first = k_start
+    for k in range(k_start - 1, -1, -1):
+        qk = kin.ik(points[k], q[k + 1])
+        if qk is None:
+            break
+        q[k], first = qk, k
+    return q, first, last
+
+
+class Problem:
+    """Timing tables of one scene for one robot; built once, read by every planner."""
+
+    def __init__(self, scene: Scene, *, settings: ProblemSettings | None = None, robot: Robot | None = None):
+        self.scene = scene
+        self.settings = settings or ProblemSettings()
+        self.robot = robot or load_robot(scene.robot.model)
+        self.kin = Kinematics(self.robot, scene.robot.base_xyz, scene.robot.base_yaw)
+        r, dt = self.robot, self.settings.grid_dt
+        self.dt = dt
+        self.n_desc = _steps(r.approach_time_s, dt, f"{r.name}: approach_time_s")
+        self.n_grip = _steps(r.grip_dwell_s, dt, f"{r.name}: grip_dwell_s")
+        self.n_lift = self.n_desc
+        self.speed = scene.conveyor.speed
+        self.n_cubes = len(scene.cubes)
+        self.values = np.array([scene.value_of(c) for c in scene.cubes], dtype=float)
+        self.cube_bin = np.array([scene.bin_index(c.material) for c in scene.cubes], dtype=int)
+
+        leave = np.array([scene.leave_time(i) for i in range(self.n_cubes)])
+        self.K = int(math.floor(leave.max() / dt + 1e-9)) + 1
+        self.t_grid = np.arange(self.K) * dt
+        self._build_bins()
+        self._build_paths(leave)
+        self._build_tables()
+
+    # ------------------------------------------------------------------------------ precomputation
+    def _build_bins(self) -> None:
+        size = max(c.size for c in self.scene.cubes)
+        self.p_world_drop = np.zeros((len(self.scene.bins), 3))
+        self.q_bins = np.zeros((len(self.scene.bins), 4))
+        for b, bn in enumerate(self.scene.bins):
+            p = np.array([bn.center_xyz[0], bn.center_xyz[1], bn.top_z + self.robot.drop_clearance + size])
+            q = self.kin.ik(p)
+            if q is None:
+                raise SceneError(
+                    f"{self.scene.source}: bins[{b}] ({bn.material}): the drop pose above it, "
+                    f"({p[0]:.3f}, {p[1]:.3f}, {p[2]:.3f}) m, is out of the {self.robot.name}'s reach"
+                )
+            self.p_world_drop[b], self.q_bins[b] = p, q
+        self.q_sources = np.vstack([self.robot.home_q[None, :], self.q_bins])
+
+    def p_world_top(self, i: int, t: np.ndarray | float) -> np.ndarray:
+        """Centre of cube i's top face at time(s) t: where the tool touches it."""
+        return self.scene.p_world_cube(i, t) + np.array([0.0, 0.0, self.scene.cubes[i].size / 2])
+
+    def _build_paths(self, leave: np.ndarray) -> None:
+        N, K, dt = self.n_cubes, self.K, self.dt
+        h = np.array([0.0, 0.0, self.robot.approach_height])
+        self.q_contact = np.full((N, K, 4), np.nan)
+        self.q_above = np.full((N, K, 4), np.nan)
+        self.k_leave = np.floor(leave / dt + 1e-9).astype(int)  # last grid index with the cube on the belt
+        base_xy = self.scene.robot.base_xyz[:2]
+        for i in range(N):
+            n_on = self.k_leave[i] + 1 + self.n_lift  # a lift may end a little past the belt's end
+            n_on = min(n_on, K)
+            top = self.p_world_top(i, self.t_grid[:n_on])
+            k_near = int(np.argmin(np.linalg.norm(top[: self.k_leave[i] + 1, :2] - base_xy, axis=1)))
+            self.q_contact[i, :n_on], _, _ = reach_interval(self.kin, top, k_near)
+            self.q_above[i, :n_on], _, _ = reach_interval(self.kin, top + h, k_near)
+        ok = ~np.isnan(self.q_contact[..., 0]) & ~np.isnan(self.q_above[..., 0])  # (N, K)
+        ok &= self._tracking_within_limits()
+        # A contact at k needs every pose from the start of the descent to the end of the lift.
+        span = self.n_desc + self.n_grip + self.n_lift + 1
+        valid = np.zeros((N, K), dtype=bool)
+        for k in range(self.n_desc, K - self.n_grip - self.n_lift):
+            valid[:, k] = ok[:, k - self.n_desc : k - self.n_desc + span].all(axis=1)
+        valid &= np.arange(K)[None, :] + self.n_grip <= self.k_leave[:, None]  # still on the belt at grip end
+        self.valid = valid
+        for i in range(N):
+            if not valid[i].any():
+                raise SceneError(
+                    f"{self.scene.source}: cubes[{i}] ({self.scene.cubes[i].id}): never within the "
+                    f"{self.robot.name}'s reach on its way along the belt"
+                )
+
+    def _tracking_within_limits(self) -> np.ndarray:
+        """(N, K) bool: joint rates of tracking, descending and lifting around grid index k are safe.
+
+        Estimated from the IK lines alone: following the belt moves the joints by the line's finite
+        differences; the vertical approach by (above - contact) scaled with the smoothstep's peak
+        speed 1.5 h/T and acceleration 6 h/T^2; the horizontal ramp-in by 4 v/T.
+        """
+        dt, T = self.dt, self.robot.approach_time_s
+        with np.errstate(invalid="ignore"):
+            vel_line = np.full(self.q_contact.shape, np.inf)
+            acc_line = np.full(self.q_contact.shape, np.inf)
+            for line in (self.q_contact, self.q_above):
+                v = np.abs(line[:, 2:] - line[:, :-2]) / (2 * dt)
+                a = np.abs(line[:, 2:] - 2 * line[:, 1:-1] + line[:, :-2]) / dt**2
+                vel_line[:, 1:-1] = np.where(np.isinf(vel_line[:, 1:-1]), v, np.maximum(vel_line[:, 1:-1], v))
+                acc_line[:, 1:-1] = np.where(np.isinf(acc_line[:, 1:-1]), a, np.maximum(acc_line[:, 1:-1], a))
+            dq_vertical = np.abs(self.q_above - self.q_contact)
+            vel = vel_line + dq_vertical * 1.5 / T
+            acc = acc_line + dq_vertical * 6.0 / T**2 + vel_line * 4.0 / T
+            share = TRACKING_LIMIT_SHARE
+            safe = (vel <= share * self.robot.velocity_limits) & (acc <= share * self.robot.acceleration_limits)
+        return np.all(safe, axis=2)
+
+    def _build_tables(self) -> None:
+        N, K, S = self.n_cubes, self.K, len(self.q_sources)
+        v, a = self.robot.velocity_limits, self.robot.acceleration_limits
+        ks = np.arange(K)
+        k_desc = np.clip(ks - self.n_desc, 0, K - 1)
+        k_lift = np.clip(ks + self.n_grip + self.n_lift, 0, K - 1)
+        q_start = np.nan_to_num(self.q_above[:, k_desc])  # (N, K, 4) descent-start poses
+        q_end = np.nan_to_num(self.q_above[:, k_lift])  # lift-end poses
+        self.approach_time = movej_duration(self.q_sources[:, None, None, :], q_start[None], v, a)  # (S, N, K)
+        self.carry_time = movej_duration(q_end, self.q_bins[self.cube_bin][:, None, :], v, a)  # (N, K)
+        t = self.t_grid[None, :]
+        self.t_release = t + (self.n_grip + self.n_lift) * self.dt + self.carry_time
+        finish = self.t_release + self.robot.release_dwell_s
+        depart = t[None] - self.n_desc * self.dt - self.approach_time
+        self.finish = np.where(self.valid, finish, np.inf)
+        self.depart = np.where(self.valid[None], depart, -1.0)  # -1 < any free time: never feasible
+
+        # Earliest finish given "free at t": min finish over picks with depart >= t. Sort each (source,
+        # cube) row by depart; a suffix minimum over that order answers every query by one binary search.
+        order = np.argsort(self.depart, axis=2, kind="stable")
+        self._depart_sorted = np.take_along_axis(self.depart, order, axis=2)
+        fin = np.take_along_axis(np.broadcast_to(self.finish, (S, N, K)), order, axis=2)
+        suf = np.full((S, N, K + 1), np.inf)
+        suf_k = np.full((S, N, K + 1), -1, dtype=int)
+        for j in range(K - 1, -1, -1):
+            better = fin[:, :, j] <= suf[:, :, j + 1]
+            suf[:, :, j] = np.where(better, fin[:, :, j], suf[:, :, j + 1])
+            suf_k[:, :, j] = np.where(better, order[:, :, j], suf_k[:, :, j + 1])
+        self._suffix_finish, self._suffix_k = suf, suf_k
+        self._row_offset = float(self.t_grid[-1] + 10.0)
+        rows = np.arange(S * N, dtype=float).reshape(S, N, 1)
+        self._keys = (self._depart_sorted + rows * self._row_offset).ravel()
+
+    # ------------------------------------------------------------------------------------- queries
+    def earliest_finish(
+        self, source: np.ndarray, cube: np.ndarray, t_free: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Best pick of `cube` for an arm free at `t_free` at `source` (arrays of one shape).
+
+        Returns (finish time, contact grid index k): the contact that makes the pick finish earliest
+        among those the arm can still make; (inf, -1) where the cube can no longer be met.
+        """
+        source, cube = np.asarray(source), np.asarray(cube)
+        t_free = np.asarray(t_free, dtype=float)
+        row = source * self.n_cubes + cube
+        pos = np.searchsorted(self._keys, row * self._row_offset + t_free, side="left") - row * self.K
+        return self._suffix_finish[source, cube, pos], self._suffix_k[source, cube, pos]
+
+    def decode(self, order: list[int] | np.ndarray) -> Decoded:
+        """Schedule cubes (indices) in this order; a cube that can no longer be met is skipped."""
+        picks: list[Pick] = []
+        skipped: list[tuple[int, str]] = []
+        seen: set[int] = set()
+        t_free, source, value = 0.0, HOME, 0.0
+        for i in (int(x) for x in order):
+            if not 0 <= i < self.n_cubes:
+                raise IndexError(f"cube index {i} out of range")
+            if i in seen:
+                skipped.append((i, "already sorted"))
+                continue
+            finish, k = self.earliest_finish(np.array(source), np.array(i), np.array(t_free))
+            if not np.isfinite(finish):
+                skipped.append((i, "left the arm's reach before it could be met"))
+                continue
+            k = int(k)
+            seen.add(i)
+            picks.append(
+                Pick(
+                    cube=i,
+                    k=k,
+                    source=source,
+                    depart=float(self.depart[source, i, k]),
+                    t_start=t_free,
+                    t_contact=float(self.t_grid[k]),
+                    t_release=float(self.t_release[i, k]),
+                    t_finish=float(finish),
+                )
+            )
+            value += self.values[i]
+            t_free, source = float(finish), int(self.cube_bin[i]) + 1
+        return Decoded(picks=tuple(picks), skipped=tuple(skipped), value=value)
+
+    def evaluate(self, orders: np.ndarray) -> np.ndarray:
+        """Values (P,) of a population of plans (P, L) of cube indices, -1 padded; all at once.
+
+        Chromosomes must hold distinct cubes (GA operators keep them so).
+        """
+        orders = np.asarray(orders)
+        P = orders.shape[0]
+        t_free = np.zeros(P)
+        source = np.zeros(P, dtype=int)
+        value = np.zeros(P)
+        for j in range(orders.shape[1]):
+            cube = orders[:, j]
+            live = cube >= 0
+            c = np.where(live, cube, 0)
+            finish, _ = self.earliest_finish(source, c, t_free)
+            made = live & np.isfinite(finish)
+            value += np.where(made, self.values[c], 0.0)
+            t_free = np.where(made, finish, t_free)
+            source = np.where(made, self.cube_bin[c] + 1, source)
+        return value
+
+    def pickable_interval(self, i: int) -> tuple[float, float]:
+        """First and last feasible contact time (s) of cube i: its pickable window in time."""
+        ks = np.flatnonzero(self.valid[i])
+        return float(self.t_grid[ks[0]]), float(self.t_grid[ks[-1]])

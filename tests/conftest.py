@@ -1,0 +1,34 @@
+"""Shared fixtures: the paper scene and random paper-like scenes, with their problems built once."""
+
+from __future__ import annotations
+
+import functools
+
+import pytest
+
+from app.paths import DEFAULT_SCENE
+from app.problem import Problem
+from app.scene import Scene, load_scene, random_scene_dict, scene_from_dict
+
+ROBOTS = ("arm4", "scara4")
+
+
+@functools.cache
+def random_problem(seed: int, n_cubes: int = 9, robot: str = "arm4") -> Problem:
+    data = random_scene_dict(seed=seed, n_cubes=n_cubes, robot=robot)
+    return Problem(scene_from_dict(data, source=data["name"]))
+
+
+@functools.cache
+def paper_problem(robot: str = "arm4") -> Problem:
+    return Problem(load_scene(DEFAULT_SCENE).with_robot(robot))
+
+
+@pytest.fixture(scope="session")
+def paper_scene() -> Scene:
+    return load_scene(DEFAULT_SCENE)
+
+
+@pytest.fixture(params=ROBOTS)
+def robot_name(request: pytest.FixtureRequest) -> str:
+    return request.param

@@ -227,10 +227,13 @@ class Problem:
             better = fin[:, :, j] <= suf[:, :, j + 1]
             suf[:, :, j] = np.where(better, fin[:, :, j], suf[:, :, j + 1])
             suf_k[:, :, j] = np.where(better, order[:, :, j], suf_k[:, :, j + 1])
-        self._suffix_finish, self._suffix_k = suf, suf_k
+        # Flat copies: one binary search over all rows at once, then 1-D takes (cheaper than 3-D indexing).
+        self._suffix_finish = suf.ravel()
+        self._suffix_k = suf_k.ravel()
         self._row_offset = float(self.t_grid[-1] + 10.0)
         rows = np.arange(S * N, dtype=float).reshape(S, N, 1)
         self._keys = (self._depart_sorted + rows * self._row_offset).ravel()
+        self._dest = self.cube_bin + 1
 
     # ------------------------------------------------------------------------------------- queries
     def earliest_finish(
@@ -241,11 +244,13 @@ class Problem:
         Returns (finish time, contact grid index k): the contact that makes the pick finish earliest
         among those the arm can still make; (inf, -1) where the cube can no longer be met.
         """
-        source, cube = np.asarray(source), np.asarray(cube)
-        t_free = np.asarray(t_free, dtype=float)
+        flat = self._flat_index(np.asarray(source), np.asarray(cube), np.asarray(t_free, dtype=float))
+        return self._suffix_finish[flat], self._suffix_k[flat]
+
+    def _flat_index(self, source: np.ndarray, cube: np.ndarray, t_free: np.ndarray) -> np.ndarray:
         row = source * self.n_cubes + cube
-        pos = np.searchsorted(self._keys, row * self._row_offset + t_free, side="left") - row * self.K
-        return self._suffix_finish[source, cube, pos], self._suffix_k[source, cube, pos]
+        pos = np.searchsorted(self._keys, row * self._row_offset + t_free, side="left")
+        return pos + row  # row * (K + 1) + (pos - row * K)
 
     def decode(self, order: list[int] | np.ndarray) -> Decoded:
         """Schedule cubes (indices) in this order; a cube that can no longer be met is skipped."""
@@ -286,21 +291,29 @@ class Problem:
 
         Chromosomes must hold distinct cubes (GA operators keep them so).
         """
+        return self.evaluate_with_end_time(orders)[0]
+
+    def evaluate_with_end_time(self, orders: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Values (P,) and the times (P,) s at which the arm finishes its last pick."""
         orders = np.asarray(orders)
         P = orders.shape[0]
+        padded = bool((orders < 0).any())
         t_free = np.zeros(P)
         source = np.zeros(P, dtype=int)
         value = np.zeros(P)
         for j in range(orders.shape[1]):
             cube = orders[:, j]
-            live = cube >= 0
-            c = np.where(live, cube, 0)
-            finish, _ = self.earliest_finish(source, c, t_free)
-            made = live & np.isfinite(finish)
-            value += np.where(made, self.values[c], 0.0)
+            if padded:
+                live = cube >= 0
+                cube = np.where(live, cube, 0)
+            finish = self._suffix_finish[self._flat_index(source, cube, t_free)]
+            made = finish < np.inf
+            if padded:
+                made &= live
+            value += self.values[cube] * made
             t_free = np.where(made, finish, t_free)
-            source = np.where(made, self.cube_bin[c] + 1, source)
-        return value
+            source = np.where(made, self._dest[cube], source)
+        return value, t_free
 
     def pickable_interval(self, i: int) -> tuple[float, float]:
         """First and last feasible contact time (s) of cube i: its pickable window in time."""

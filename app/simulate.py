@@ -65,7 +65,6 @@ class Simulation:
 
 
 def _timeline(problem: Problem, decoded: Decoded) -> tuple[list[Motion], list[Event]]:
-    r = problem.robot
     motions: list[Motion] = []
     events: list[Event] = []
     q_here = problem.robot.home_q.copy()
@@ -121,7 +120,6 @@ def _timeline(problem: Problem, decoded: Decoded) -> tuple[list[Motion], list[Ev
             )
         )
         q_here = problem.q_bins[b]
-    del r
     return motions, events
 
 
@@ -152,7 +150,7 @@ def sample(problem: Problem, motions: list[Motion], dt: float = TRAJECTORY_DT) -
     if not motions:
         return np.zeros(1), problem.robot.home_q[None, :].copy()
     t_end = motions[-1].t1
-    n_samples = int(math.floor(t_end / dt + 1e-9)) + 1
+    n_samples = int(math.ceil(t_end / dt - 1e-9)) + 1  # the last sample is at or just after the end
     t = np.arange(n_samples) * dt
     q = np.empty((n_samples, 4))
     for m in motions:

@@ -13,8 +13,13 @@ from app.scene import Scene, load_scene, random_scene_dict, scene_from_dict
 ROBOTS = ("arm4", "scara4")
 
 
-@functools.cache
 def random_problem(seed: int, n_cubes: int = 9, robot: str = "arm4") -> Problem:
+    """The problem of a random paper-like scene, built once per (seed, cubes, robot)."""
+    return _random_problem(seed, n_cubes, robot)
+
+
+@functools.cache
+def _random_problem(seed: int, n_cubes: int, robot: str) -> Problem:
     data = random_scene_dict(seed=seed, n_cubes=n_cubes, robot=robot)
     return Problem(scene_from_dict(data, source=data["name"]))
 

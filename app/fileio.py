@@ -10,7 +10,7 @@ from pathlib import Path
 from typing import IO, Any
 
 
-def write_atomic(path: str | Path, write: Callable[[IO[str]], None]) -> None:
+def write_atomic(path: str | Path, write: Callable[[IO], None], *, binary: bool = False) -> None:
     """Call `write` on a temporary file beside `path`, then rename it into place in one step."""
     path = Path(path)
     folder = path.parent if str(path.parent) else Path(".")
@@ -18,7 +18,7 @@ def write_atomic(path: str | Path, write: Callable[[IO[str]], None]) -> None:
         raise FileNotFoundError(f"{path}: folder {folder} does not exist")
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
     try:
-        with os.fdopen(fd, "w", newline="") as f:
+        with os.fdopen(fd, "wb") if binary else os.fdopen(fd, "w", newline="") as f:
             write(f)
         os.replace(tmp, path)
     except BaseException:

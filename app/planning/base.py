@@ -1,0 +1,81 @@
+"""What every planner returns, and the helpers planners share."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from app.errors import SortCellError
+from app.problem import HOME, Decoded, Problem
+
+# progress(fraction_done in [0, 1], best value so far); planners call it now and then, never in hot loops.
+Progress = Callable[[float, float], None]
+
+
+class PlannerError(SortCellError):
+    """A planner was asked for something it cannot do (bad parameter, problem too large)."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class PlanResult:
+    """A plan: cube indices in pick order (only those really sorted), their schedule and its value."""
+
+    planner: str
+    seed: int | None
+    params: dict[str, Any]
+    order: tuple[int, ...]
+    decoded: Decoded
+    plan_time_s: float
+    history: tuple[float, ...] = field(default=())  # GAs: best value after each generation
+
+    @property
+    def value(self) -> float:
+        return self.decoded.value
+
+    def cube_ids(self, problem: Problem) -> list[str]:
+        return [problem.scene.cubes[i].id for i in self.order]
+
+
+def arrival_order(problem: Problem) -> list[int]:
+    """Cube indices, most downstream (first to arrive and first to leave) first."""
+    along = [float(problem.scene.conveyor.along(c.xyz)) for c in problem.scene.cubes]
+    return sorted(range(problem.n_cubes), key=lambda i: (-along[i], i))
+
+
+def complete(problem: Problem, order: list[int] | tuple[int, ...]) -> np.ndarray:
+    """A full permutation that starts with `order` and ends with the other cubes in arrival order."""
+    seen = set(order)
+    return np.array(list(order) + [i for i in arrival_order(problem) if i not in seen], dtype=int)
+
+
+def dispatch(problem: Problem, choose: Callable[[np.ndarray, np.ndarray], int]) -> list[int]:
+    """Build a plan one pick at a time: `choose(candidates, finish_times)` picks among meetable cubes."""
+    left = np.ones(problem.n_cubes, dtype=bool)
+    t_free, source, order = 0.0, HOME, []
+    while left.any():
+        cand = np.flatnonzero(left)
+        finish, _ = problem.earliest_finish(np.full(len(cand), source), cand, np.full(len(cand), t_free))
+        ok = np.isfinite(finish)
+        if not ok.any():
+            break
+        j = choose(cand[ok], finish[ok])
+        order.append(int(j))
+        left[j] = False
+        t_free = float(finish[ok][list(cand[ok]).index(j)])
+        source = int(problem.cube_bin[j]) + 1
+    return order
+
+
+def check_int(name: str, value: int, lo: int, hi: int) -> int:
+    if not isinstance(value, int | np.integer) or isinstance(value, bool) or not lo <= value <= hi:
+        raise PlannerError(f"{name} must be a whole number from {lo} to {hi}, got {value!r}")
+    return int(value)
+
+
+def check_rate(name: str, value: float) -> float:
+    if not isinstance(value, int | float) or isinstance(value, bool) or not (0.0 <= float(value) <= 1.0):
+        raise PlannerError(f"{name} must be a number from 0 to 1, got {value!r}")
+    return float(value)

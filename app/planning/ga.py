@@ -1,0 +1,121 @@
+"""Our GA, the default planner: a memetic GA on permutations, seeded with the dispatching rules.
+
+Why permutations: decoding skips cubes that can no longer be met, and a cube at the end of the order
+can only add value, so every variable-length plan is the prefix of some permutation that decodes to at
+least its value. Fixed length makes order crossover (OX) and insert/swap mutations exact and cheap.
+What makes it fast: the whole population, and the whole insert-and-swap neighbourhood of the best
+plan, are each evaluated in one vectorised call on the precomputed tables; ties in value go to the
+plan that frees the arm earliest, which keeps the search moving across plateaus of equal value.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from app.planning.base import Progress, check_int, check_rate, complete
+from app.planning.heuristics import greedy, sequential, spt
+from app.planning.operators import insert_mutation, neighbourhood_maps, order_crossover, swap_mutation
+from app.problem import Problem
+
+TIE_BREAK = 1e-4  # fitness = value - TIE_BREAK * end time (s); far below one point of value
+
+
+@dataclass(frozen=True, kw_only=True)
+class GAOptions:
+    population: int = 24
+    generations: int = 60
+    mutation_rate: float = 0.4
+    crossover_rate: float = 0.9
+    patience: int = 6  # stop after this many generations without a better plan
+    local_search: bool = True
+    kicks: int = 2  # per generation: perturb the best plan by two random moves, climb, keep if no worse
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        check_int("population", self.population, 2, 100_000)
+        check_int("generations", self.generations, 1, 1_000_000)
+        check_int("patience", self.patience, 1, 1_000_000)
+        check_int("kicks", self.kicks, 0, 1000)
+        check_rate("mutation_rate", self.mutation_rate)
+        check_rate("crossover_rate", self.crossover_rate)
+
+    def params(self) -> dict:
+        return {k: v for k, v in asdict(self).items() if k != "seed"}
+
+
+def _fitness(problem: Problem, pop: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    value, end = problem.evaluate_with_end_time(pop)
+    return value - TIE_BREAK * end, value
+
+
+def _climb(problem: Problem, perm: np.ndarray, fit: float) -> tuple[np.ndarray, float]:
+    """Best-improvement hill climbing over all insert moves and swaps, each round one batch."""
+    maps = neighbourhood_maps(len(perm))
+    while True:
+        neigh = perm[maps]
+        f, _ = _fitness(problem, neigh)
+        k = int(np.argmax(f))
+        if f[k] <= fit + 1e-12:
+            return perm, fit
+        perm, fit = neigh[k], float(f[k])
+
+
+def ga(problem: Problem, options: GAOptions, progress: Progress | None = None) -> tuple[list[int], list[float]]:
+    """(best order, best value after each generation)."""
+    rng = np.random.default_rng(options.seed)
+    n, P = problem.n_cubes, options.population
+    if n == 1:
+        return [0], [float(problem.evaluate(np.zeros((1, 1), dtype=int))[0])]
+    seeds = [complete(problem, rule(problem)) for rule in (sequential, greedy, spt)]
+    pop = np.array((seeds + [rng.permutation(n) for _ in range(P)])[:P])
+    fit, val = _fitness(problem, pop)
+    b = int(np.argmax(fit))
+    best, best_fit = pop[b].copy(), float(fit[b])
+    if options.local_search:
+        best, best_fit = _climb(problem, best, best_fit)
+    history: list[float] = []
+    stall = 0
+    for g in range(options.generations):
+        # Binary tournaments, then OX and one mutation per child.
+        duel = rng.integers(P, size=(P, 2))
+        parents = np.where(fit[duel[:, 0]] >= fit[duel[:, 1]], duel[:, 0], duel[:, 1])
+        children = np.empty_like(pop)
+        for c in range(P):
+            a, b2 = pop[parents[c]], pop[parents[(c + 1) % P]]
+            child = order_crossover(a, b2, rng) if rng.random() < options.crossover_rate else a.copy()
+            if rng.random() < options.mutation_rate:
+                child = insert_mutation(child, rng) if rng.random() < 0.5 else swap_mutation(child, rng)
+            children[c] = child
+        child_fit, _ = _fitness(problem, children)
+        # (mu + lambda) survival of distinct plans, the best plan always among them.
+        merged = np.vstack([pop, children, best[None, :]])
+        merged_fit = np.concatenate([fit, child_fit, [best_fit]])
+        _, first = np.unique(merged, axis=0, return_index=True)
+        keep = first[np.argsort(-merged_fit[first], kind="stable")][:P]
+        pop, fit = merged[keep], merged_fit[keep]
+        improved = fit[0] > best_fit + 1e-12
+        if improved:
+            best, best_fit = pop[0].copy(), float(fit[0])
+            if options.local_search:
+                best, best_fit = _climb(problem, best, best_fit)
+        if options.local_search:
+            # Iterated local search: the optimum is often two or three moves from a local one.
+            for _ in range(options.kicks):
+                kicked = best
+                for _ in range(2):
+                    kicked = insert_mutation(kicked, rng) if rng.random() < 0.5 else swap_mutation(kicked, rng)
+                kicked, kicked_fit = _climb(problem, kicked, float(_fitness(problem, kicked[None, :])[0][0]))
+                if kicked_fit > best_fit + 1e-12:
+                    improved = True
+                if kicked_fit >= best_fit - 1e-12:
+                    best, best_fit = kicked, kicked_fit
+        pop[0], fit[0] = best, best_fit
+        history.append(float(problem.evaluate(best[None, :])[0]))
+        stall = 0 if improved else stall + 1
+        if progress is not None:
+            progress((g + 1) / options.generations, history[-1])
+        if stall >= options.patience:
+            break
+    return [int(x) for x in best], history

@@ -1,0 +1,84 @@
+"""GA operators: small pure functions on chromosomes (int arrays of distinct cube indices), explicit rng."""
+
+from __future__ import annotations
+
+from functools import cache
+
+import numpy as np
+
+
+def random_chromosome(n_cubes: int, rng: np.random.Generator) -> np.ndarray:
+    """Variable length 1..n: a random subset of the cubes in random order."""
+    return rng.permutation(n_cubes)[: int(rng.integers(1, n_cubes + 1))]
+
+
+def _dedupe(genes: np.ndarray) -> np.ndarray:
+    """Keep the first occurrence of each cube, in order."""
+    _, first = np.unique(genes, return_index=True)
+    return genes[np.sort(first)]
+
+
+def single_point_crossover(
+    a: np.ndarray, b: np.ndarray, rng: np.random.Generator
+) -> tuple[np.ndarray, np.ndarray]:
+    """The paper's crossover for variable lengths: a cut in each parent, tails swapped, repeats dropped."""
+    i, j = int(rng.integers(0, len(a) + 1)), int(rng.integers(0, len(b) + 1))
+    c1, c2 = _dedupe(np.concatenate([a[:i], b[j:]])), _dedupe(np.concatenate([b[:j], a[i:]]))
+    # An empty child is no plan at all: fall back to the parent.
+    return (c1 if len(c1) else a.copy()), (c2 if len(c2) else b.copy())
+
+
+def paper_mutation(genes: np.ndarray, n_cubes: int, rng: np.random.Generator) -> np.ndarray:
+    """Change the pick order (swap two genes) or the cube picked (a gene becomes an unused cube)."""
+    out = genes.copy()
+    unused = np.setdiff1d(np.arange(n_cubes), out)
+    if len(out) >= 2 and (len(unused) == 0 or rng.random() < 0.5):
+        i, j = rng.choice(len(out), 2, replace=False)
+        out[[i, j]] = out[[j, i]]
+    elif len(unused):
+        out[int(rng.integers(len(out)))] = unused[int(rng.integers(len(unused)))]
+    return out
+
+
+def order_crossover(a: np.ndarray, b: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """OX on permutations: keep a slice of `a` in place, fill the rest in the order the cubes have in `b`."""
+    n = len(a)
+    i, j = sorted(rng.choice(n + 1, 2, replace=False))
+    used = np.zeros(n, dtype=bool)
+    used[a[i:j]] = True
+    rest = b[~used[b]]
+    return np.concatenate([rest[:i], a[i:j], rest[i:]])
+
+
+def insert_mutation(perm: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """Move one cube to another place in the order."""
+    i, j = rng.choice(len(perm), 2, replace=False)
+    rest = np.concatenate([perm[:i], perm[i + 1 :]])
+    return np.concatenate([rest[:j], perm[i : i + 1], rest[j:]])
+
+
+def swap_mutation(perm: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """Exchange two cubes' places."""
+    out = perm.copy()
+    i, j = rng.choice(len(perm), 2, replace=False)
+    out[[i, j]] = out[[j, i]]
+    return out
+
+
+@cache
+def neighbourhood_maps(n: int) -> np.ndarray:
+    """(M, n) index maps of every insert move and swap of an n-permutation: `perm[maps]` lists its neighbours."""
+    base = np.arange(n)
+    maps = []
+    for i in range(n):
+        rest = np.delete(base, i)
+        for j in range(n):
+            if j != i and j != i - 1:  # j == i - 1 is the same as moving i-1 after i
+                maps.append(np.insert(rest, j, i))
+    for i in range(n):
+        for j in range(i + 1, n):
+            m = base.copy()
+            m[[i, j]] = m[[j, i]]
+            maps.append(m)
+    out = np.unique(np.array(maps, dtype=int).reshape(-1, n), axis=0)
+    return out[~np.all(out == base, axis=1)]

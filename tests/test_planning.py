@@ -1,0 +1,171 @@
+"""Planners: exact equals brute force, none beats exact, plans re-simulate to their value, same seed same plan."""
+
+import itertools
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from app.planning import PLANNER_NAMES, PlannerError, run_planner
+from app.planning.base import arrival_order
+from app.planning.exact import ExactOptions, solve_exact
+from app.planning.ga_paper import GAPaperOptions
+from app.planning.operators import (
+    insert_mutation,
+    neighbourhood_maps,
+    order_crossover,
+    paper_mutation,
+    random_chromosome,
+    single_point_crossover,
+    swap_mutation,
+)
+from app.problem import HOME
+from app.simulate import simulate
+from tests.conftest import random_problem
+
+
+def brute_force_best(problem) -> float:
+    """Best value over every ordered subset of the cubes, evaluated from the tables."""
+    best = 0.0
+    for length in range(1, problem.n_cubes + 1):
+        orders = np.array(list(itertools.permutations(range(problem.n_cubes), length)))
+        best = max(best, float(problem.evaluate(orders).max()))
+    return best
+
+
+@pytest.mark.parametrize("seed, robot", [(s, r) for s in (11, 12, 13) for r in ("arm4", "scara4")])
+def test_the_exact_planner_equals_brute_force_over_every_order(seed, robot):
+    pr = random_problem(seed, 7, robot)
+    order = solve_exact(pr)
+    assert pr.decode(order).value == brute_force_best(pr)
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_no_planner_beats_exact_and_every_plan_re_simulates_to_its_value(seed):
+    pr = random_problem(100 + seed, 9, "arm4" if seed % 2 else "scara4")
+    results = {name: run_planner(pr, name, seed=seed) for name in PLANNER_NAMES}
+    optimum = results["exact"].value
+    for name, res in results.items():
+        assert res.value <= optimum, name
+        sim = simulate(pr, list(res.order))
+        released = [e.cube for e in sim.events if e.kind == "release"]
+        assert released == list(res.order), name  # the plan's picks are exactly the cubes really sorted
+        assert sum(pr.values[i] for i in released) == res.value, name
+
+
+def test_our_ga_finds_the_optimum_on_every_one_of_twenty_fixed_scenes():
+    for seed in range(300, 320):
+        pr = random_problem(seed, 9)
+        assert run_planner(pr, "ga", seed=seed).value == run_planner(pr, "exact").value, seed
+
+
+@pytest.mark.parametrize("name", ["ga", "ga-paper"])
+def test_the_same_seed_gives_the_same_plan(name):
+    pr = random_problem(21)
+    a, b = run_planner(pr, name, seed=5), run_planner(pr, name, seed=5)
+    assert a.order == b.order and a.history == b.history
+
+
+def test_ga_paper_runs_with_exactly_the_papers_parameters():
+    pr = random_problem(22)
+    res = run_planner(pr, "ga-paper", seed=1)
+    assert res.params == {
+        "population": 20, "generations": 110, "mutation_rate": 0.15, "crossover_rate": 1.0, "patience": 80
+    }  # fmt: skip
+    assert 1 <= len(res.history) <= 110
+    assert list(res.history) == sorted(res.history)  # the best so far never gets worse
+    from app.planning.ga_paper import ga_paper
+
+    _, history = ga_paper(pr, GAPaperOptions(seed=1, patience=1000))
+    assert len(history) == 110  # without the early stop, exactly 110 generations
+
+
+def test_sequential_picks_in_arrival_order():
+    pr = random_problem(23)
+    res = run_planner(pr, "sequential")
+    arrival = arrival_order(pr)
+    assert list(res.order) == [i for i in arrival if i in res.order]
+
+
+def test_greedy_first_picks_the_most_valuable_cube_it_can_meet_and_spt_the_quickest():
+    pr = random_problem(24)
+    cubes = np.arange(pr.n_cubes)
+    finish, _ = pr.earliest_finish(np.full(pr.n_cubes, HOME), cubes, np.zeros(pr.n_cubes))
+    meetable = np.isfinite(finish)
+    g = run_planner(pr, "greedy").order[0]
+    assert pr.values[g] == pr.values[meetable].max()
+    s = run_planner(pr, "spt").order[0]
+    assert finish[s] == finish[meetable].min()
+
+
+@pytest.mark.parametrize(
+    "kwargs, field",
+    [
+        ({"population": 1}, "population"),
+        ({"generations": 0}, "generations"),
+        ({"mutation_rate": 1.5}, "mutation_rate"),
+        ({"crossover_rate": -0.1}, "crossover_rate"),
+    ],
+)
+def test_out_of_range_ga_parameters_are_refused_by_name(kwargs, field):
+    with pytest.raises(PlannerError, match=field):
+        run_planner(random_problem(0), "ga", **kwargs)
+
+
+def test_unknown_planners_and_ga_parameters_for_other_planners_are_refused():
+    with pytest.raises(PlannerError, match="unknown planner"):
+        run_planner(random_problem(0), "simulated-annealing")
+    with pytest.raises(PlannerError, match="only to the GA"):
+        run_planner(random_problem(0), "exact", population=10)
+
+
+def test_exact_refuses_a_scene_past_its_size_limit_with_a_clear_message():
+    with pytest.raises(PlannerError, match="too large to solve exactly"):
+        solve_exact(random_problem(0, 20), ExactOptions(max_states=50))
+
+
+def test_exact_solves_twenty_cube_scenes():
+    pr = random_problem(31, 20)
+    res = run_planner(pr, "exact")
+    assert res.value >= run_planner(pr, "greedy").value and res.value >= run_planner(pr, "ga", seed=0).value
+
+
+# ------------------------------------------------------------------------------ operator properties
+N_CUBES = st.integers(min_value=2, max_value=25)
+
+
+@settings(max_examples=200, deadline=None)
+@given(n=N_CUBES, seed=st.integers(0, 2**32 - 1))
+def test_paper_operators_keep_variable_length_chromosomes_valid(n, seed):
+    rng = np.random.default_rng(seed)
+    a, b = random_chromosome(n, rng), random_chromosome(n, rng)
+    for chrom in (*single_point_crossover(a, b, rng), paper_mutation(a, n, rng)):
+        assert 1 <= len(chrom) <= n
+        assert len(set(chrom.tolist())) == len(chrom)
+        assert all(0 <= g < n for g in chrom)
+
+
+@settings(max_examples=200, deadline=None)
+@given(n=N_CUBES, seed=st.integers(0, 2**32 - 1))
+def test_permutation_operators_keep_permutations(n, seed):
+    rng = np.random.default_rng(seed)
+    a, b = rng.permutation(n), rng.permutation(n)
+    for perm in (order_crossover(a, b, rng), insert_mutation(a, rng), swap_mutation(a, rng)):
+        assert sorted(perm.tolist()) == list(range(n))
+
+
+@pytest.mark.parametrize("n", [2, 3, 5, 9])
+def test_the_neighbourhood_holds_every_insert_and_swap_exactly_once(n):
+    maps = neighbourhood_maps(n)
+    assert all(sorted(m.tolist()) == list(range(n)) for m in maps)
+    expected = set()
+    base = list(range(n))
+    for i, j in itertools.permutations(range(n), 2):
+        moved = base[:i] + base[i + 1 :]
+        moved.insert(j, i)
+        swapped = base.copy()
+        swapped[i], swapped[j] = swapped[j], swapped[i]
+        expected |= {tuple(moved), tuple(swapped)}
+    expected.discard(tuple(base))
+    assert {tuple(m) for m in maps.tolist()} == expected

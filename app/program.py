@@ -1,0 +1,366 @@
+"""Robot programs (format sortcell.program/1): compiled from a simulation, exported as JSON and CSV, loaded back.
+
+A program is what a post-processor needs to drive a real controller: RoboDK-style instructions with
+their start times and durations, the grip/release events and the joint trajectory sampled at a
+uniform dt. This module never imports the planner: `app.verify` loads programs through it.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+import os
+from dataclasses import dataclass
+from functools import cache
+from pathlib import Path
+from typing import IO, TYPE_CHECKING, Any
+
+import jsonschema
+import numpy as np
+
+from app.errors import SortCellError
+from app.fileio import write_atomic
+from app.paths import REPO_ROOT
+
+if TYPE_CHECKING:
+    from app.simulate import Motion, Simulation
+
+PROGRAM_FORMAT = "sortcell.program/1"
+SCHEMA_PATH = Path(__file__).parent / "schemas" / "program.schema.json"
+INSTRUCTION_TYPES = ("MoveJ", "MoveL", "Track", "Grip", "Release", "Wait")
+
+
+class ProgramError(SortCellError):
+    """A program cannot be built, read or interpreted (names the file and the field)."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class Instruction:
+    """One instruction; `t` and `duration` in s, `q` (n_joints,) rad or m, `xyz` (3,) m world tool target."""
+
+    type: str
+    t: float
+    duration: float
+    q: tuple[float, ...] | None = None  # joints at the end of the instruction (MoveJ: the joint target)
+    xyz: tuple[float, float, float] | None = None  # tool position at the end, by FK of q
+    cube: str | None = None  # id of the cube being approached, gripped or carried
+    bin: str | None = None  # material of the target bin
+    tracking: bool | None = None  # MoveL only: the target moves with the belt
+    phase: str | None = None  # MoveL only: "approach" or "retreat"
+
+    def to_dict(self, index: int) -> dict[str, Any]:
+        """Plain-JSON form; fields that are None are left out."""
+        out: dict[str, Any] = {"index": index, "type": self.type, "t": self.t, "duration": self.duration}
+        for key in ("q", "xyz", "cube", "bin", "tracking", "phase"):
+            value = getattr(self, key)
+            if value is not None:
+                out[key] = list(value) if isinstance(value, tuple) else value
+        return out
+
+
+@dataclass(frozen=True, kw_only=True)
+class ProgramEvent:
+    """Suction on ("grip") or off ("release") at time `t` (s); `bin` is the material of the bin (release)."""
+
+    type: str
+    t: float
+    cube: str
+    bin: str | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        out: dict[str, Any] = {"type": self.type, "t": self.t, "cube": self.cube}
+        if self.bin is not None:
+            out["bin"] = self.bin
+        return out
+
+
+@dataclass(frozen=True, kw_only=True)
+class Program:
+    """A compiled program. `t` (M,) s and `q` (M, n_joints) are the trajectory sampled every `dt` s.
+
+    `robot`, `scene`, `planner` and `summary` are plain-JSON dicts; `to_dict` returns deep copies.
+    """
+
+    robot: dict[str, Any]
+    scene: dict[str, Any]
+    planner: dict[str, Any]
+    summary: dict[str, Any]
+    instructions: tuple[Instruction, ...]
+    events: tuple[ProgramEvent, ...]
+    dt: float
+    t: np.ndarray
+    q: np.ndarray
+
+    @property
+    def joint_names(self) -> list[str]:
+        return list(self.robot["joint_names"])
+
+    def to_dict(self) -> dict[str, Any]:
+        """The program as plain JSON types (format sortcell.program/1)."""
+        return {
+            "format": PROGRAM_FORMAT,
+            "robot": copy.deepcopy(self.robot),
+            "scene": copy.deepcopy(self.scene),
+            "planner": copy.deepcopy(self.planner),
+            "summary": copy.deepcopy(self.summary),
+            "instructions": [ins.to_dict(n) for n, ins in enumerate(self.instructions)],
+            "events": [e.to_dict() for e in self.events],
+            "trajectory": {"dt": self.dt, "t": self.t.tolist(), "q": self.q.tolist()},
+        }
+
+
+# ------------------------------------------------------------------------------------------ compiling
+def _plain(value: Any, field: str) -> Any:
+    """`value` with numpy scalars and arrays, tuples and paths turned into plain JSON types."""
+    if isinstance(value, dict):
+        return {str(k): _plain(v, f"{field}.{k}") for k, v in value.items()}
+    if isinstance(value, list | tuple | np.ndarray):
+        return [_plain(v, f"{field}[{n}]") for n, v in enumerate(value)]
+    if isinstance(value, bool | np.bool_):
+        return bool(value)
+    if isinstance(value, int | np.integer):
+        return int(value)
+    if isinstance(value, float | np.floating):
+        if not math.isfinite(value):
+            raise ProgramError(f"{field}: must be a finite number, got {value}")
+        return float(value)
+    if value is None or isinstance(value, str):
+        return value
+    if isinstance(value, Path):
+        return str(value)
+    raise ProgramError(f"{field}: {type(value).__name__} cannot be written as JSON")
+
+
+def _check_planner(planner: dict[str, Any]) -> dict[str, Any]:
+    if not isinstance(planner, dict):
+        raise ProgramError("planner: must be a dict with name, seed, params and plan_time_s")
+    missing = [k for k in ("name", "seed", "params", "plan_time_s") if k not in planner]
+    if missing:
+        raise ProgramError(f"planner: missing {', '.join(missing)}")
+    if not isinstance(planner["name"], str) or not planner["name"]:
+        raise ProgramError(f"planner.name: must be a non-empty string, got {planner['name']!r}")
+    seed = planner["seed"]
+    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int | np.integer)):
+        raise ProgramError(f"planner.seed: must be an integer or None, got {seed!r}")
+    if not isinstance(planner["params"], dict):
+        raise ProgramError("planner.params: must be a dict")
+    pt = planner["plan_time_s"]
+    if isinstance(pt, bool) or not isinstance(pt, int | float) or not math.isfinite(pt) or pt < 0:
+        raise ProgramError(f"planner.plan_time_s: must be a finite number >= 0, got {pt!r}")
+    return _plain(planner, "planner")
+
+
+def _robot_dict(sim: Simulation) -> dict[str, Any]:
+    robot, placement = sim.problem.robot, sim.problem.scene.robot
+    info = robot.to_dict()
+    info["urdf"] = Path(os.path.relpath(robot.urdf_path, REPO_ROOT)).as_posix()
+    info["base_link"] = robot.base_link
+    info["joint_types"] = list(robot.joint_types)
+    info["home_q"] = [float(x) for x in robot.home_q]
+    info["base_xyz"] = [float(x) for x in placement.base_xyz]
+    info["base_yaw"] = float(placement.base_yaw)
+    order = ("model", "urdf", "base_link", "tool_frame", "joint_names", "joint_types", "home_q")
+    return _plain({k: info[k] for k in (*order, "base_xyz", "base_yaw", "limits")}, "robot")
+
+
+def _instructions(sim: Simulation) -> list[Instruction]:
+    """Map the simulation's motions to instructions (MoveJ, Wait, MoveL, Grip + Track, Release)."""
+    problem = sim.problem
+    scene = problem.scene
+
+    def tool_xyz(q: np.ndarray) -> tuple[float, float, float]:
+        p = problem.kin.fk(q)[:3, 3]
+        return (float(p[0]), float(p[1]), float(p[2]))
+
+    def common(m: Motion) -> dict[str, Any]:
+        return {
+            "t": float(m.t0),
+            "duration": float(m.t1 - m.t0),
+            "cube": scene.cubes[m.cube].id if m.cube is not None else None,
+            "bin": scene.bins[m.bin].material if m.bin is not None else None,
+        }
+
+    out: list[Instruction] = []
+    for m in sim.motions:
+        q1 = tuple(float(x) for x in m.q1)
+        if m.kind == "MoveJ":
+            out.append(Instruction(type="MoveJ", q=q1, xyz=tool_xyz(m.q1), **common(m)))
+        elif m.kind == "Wait":
+            out.append(Instruction(type="Wait", q=q1, **common(m)))
+        elif m.kind in ("Approach", "Lift"):
+            phase = "approach" if m.kind == "Approach" else "retreat"
+            out.append(
+                Instruction(type="MoveL", q=q1, xyz=tool_xyz(m.q1), tracking=True, phase=phase, **common(m))
+            )
+        elif m.kind == "Grip":
+            q0 = tuple(float(x) for x in m.q0)
+            grip = {**common(m), "duration": 0.0}
+            out.append(Instruction(type="Grip", q=q0, xyz=tool_xyz(m.q0), **grip))
+            out.append(Instruction(type="Track", q=q1, xyz=tool_xyz(m.q1), **common(m)))
+        elif m.kind == "Release":
+            out.append(Instruction(type="Release", q=q1, xyz=tool_xyz(m.q1), **common(m)))
+        else:
+            raise ProgramError(f"motion {m.kind!r} at t={m.t0:.3f} s has no instruction type")
+    return out
+
+
+def compile_program(sim: Simulation, *, planner: dict[str, Any]) -> Program:
+    """Compile a simulated cycle into a Program.
+
+    `planner` = {"name": str, "seed": int | None, "params": dict, "plan_time_s": float}, supplied by the
+    caller and stored as it is (converted to plain JSON types).
+    """
+    problem, scene, decoded = sim.problem, sim.problem.scene, sim.decoded
+    q = np.array(sim.q, dtype=float)
+    t = np.array(sim.t, dtype=float)
+    if q.ndim != 2 or q.shape[1] != len(problem.robot.joint_names) or len(t) != len(q):
+        raise ProgramError(f"trajectory: q has shape {q.shape} for {len(t)} times")
+    if not (np.all(np.isfinite(q)) and np.all(np.isfinite(t))):
+        raise ProgramError("trajectory: holds a NaN or infinite value")
+    q.setflags(write=False)
+    t.setflags(write=False)
+    events = tuple(
+        ProgramEvent(
+            type=e.kind,
+            t=float(e.t),
+            cube=scene.cubes[e.cube].id,
+            bin=scene.bins[e.bin].material if e.bin is not None else None,
+        )
+        for e in sim.events
+    )
+    per_material = {name: 0 for name in scene.materials}
+    for pk in decoded.picks:
+        per_material[scene.cubes[pk.cube].material] += 1
+    summary = {
+        "total_value": float(decoded.value),
+        "picked": [scene.cubes[pk.cube].id for pk in decoded.picks],
+        "cycle_time_s": float(decoded.cycle_time),
+        "per_material": per_material,
+        "skipped": [{"cube": scene.cubes[i].id, "reason": why} for i, why in decoded.skipped],
+    }
+    return Program(
+        robot=_robot_dict(sim),
+        scene=_plain(scene.data, "scene"),
+        planner=_check_planner(planner),
+        summary=summary,
+        instructions=tuple(_instructions(sim)),
+        events=events,
+        dt=float(sim.dt),
+        t=t,
+        q=q,
+    )
+
+
+# ------------------------------------------------------------------------------------------ writing
+def dumps_program(value: Any, level: int = 0) -> str:
+    """Indented JSON text of a program dict; a list of plain numbers or strings stays on one line (a q, a row)."""
+    pad, inner = "  " * level, "  " * (level + 1)
+    if isinstance(value, dict):
+        if not value:
+            return "{}"
+        items = [f"{inner}{json.dumps(k)}: {dumps_program(v, level + 1)}" for k, v in value.items()]
+        return "{\n" + ",\n".join(items) + "\n" + pad + "}"
+    if isinstance(value, list) and any(isinstance(v, dict | list) for v in value):
+        return "[\n" + ",\n".join(inner + dumps_program(v, level + 1) for v in value) + "\n" + pad + "]"
+    return json.dumps(value, allow_nan=False)
+
+
+def write_program_json(path: str | Path, program: Program) -> None:
+    """Write the program as sortcell.program/1 JSON, atomically: a failed write leaves no file behind."""
+    text = dumps_program(program.to_dict()) + "\n"
+    write_atomic(path, lambda f: f.write(text))
+
+
+def write_trajectory_csv(path: str | Path, program: Program) -> None:
+    """Write the trajectory as CSV, atomically: header `t,<joint names>`, one row per sample (s, rad or m)."""
+
+    def write(f: IO[str]) -> None:
+        f.write(",".join(["t", *program.joint_names]) + "\n")
+        for t, q in zip(program.t.tolist(), program.q.tolist(), strict=True):
+            f.write(",".join(repr(x) for x in (t, *q)) + "\n")
+
+    write_atomic(path, write)
+
+
+# ------------------------------------------------------------------------------------------ reading
+@cache
+def _validator() -> jsonschema.Draft202012Validator:
+    return jsonschema.Draft202012Validator(json.loads(SCHEMA_PATH.read_text()))
+
+
+def _field(path: Any) -> str:
+    """JSON path like instructions[3].q from a jsonschema error path."""
+    out = ""
+    for part in path:
+        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
+    return out or "(top level)"
+
+
+def _reject_constant(name: str) -> Any:
+    raise ValueError(f"{name} is not a number JSON allows")
+
+
+def _first_non_finite(node: Any, field: str) -> str | None:
+    if isinstance(node, dict):
+        for k, v in node.items():
+            bad = _first_non_finite(v, f"{field}.{k}" if field else k)
+            if bad:
+                return bad
+    elif isinstance(node, list):
+        if node and all(type(v) is float and math.isfinite(v) for v in node):  # fast path: rows of numbers
+            return None
+        for n, v in enumerate(node):
+            bad = _first_non_finite(v, f"{field}[{n}]")
+            if bad:
+                return bad
+    elif isinstance(node, float) and not math.isfinite(node):
+        return field
+    return None
+
+
+def validate_program(data: Any, *, source: str = "<program>") -> None:
+    """Check `data` against program.schema.json and for consistent shapes; raise ProgramError naming the field."""
+    bad = _first_non_finite(data, "")
+    if bad:
+        raise ProgramError(f"{source}: {bad}: must be a finite number")
+    errors = sorted(_validator().iter_errors(data), key=lambda e: (len(e.absolute_path), list(e.absolute_path)))
+    if errors:
+        err = errors[0]
+        message = err.message if len(err.message) < 200 else err.message[:200] + "..."
+        raise ProgramError(f"{source}: {_field(err.absolute_path)}: {message}")
+    n = len(data["robot"]["joint_names"])
+    limits = data["robot"]["limits"]
+    for key in ("position", "velocity", "acceleration"):
+        if len(limits[key]) != n:
+            raise ProgramError(f"{source}: robot.limits.{key}: {len(limits[key])} entries for {n} joints")
+    for j, (lo, hi) in enumerate(limits["position"]):
+        if lo > hi:
+            raise ProgramError(f"{source}: robot.limits.position[{j}]: lower limit {lo} above upper {hi}")
+    traj = data["trajectory"]
+    if len(traj["t"]) != len(traj["q"]):
+        raise ProgramError(f"{source}: trajectory.q: {len(traj['q'])} samples for {len(traj['t'])} times")
+    for m, row in enumerate(traj["q"]):
+        if len(row) != n:
+            raise ProgramError(f"{source}: trajectory.q[{m}]: {len(row)} values for {n} joints")
+    for k, ins in enumerate(data["instructions"]):
+        if "q" in ins and len(ins["q"]) != n:
+            raise ProgramError(f"{source}: instructions[{k}].q: {len(ins['q'])} values for {n} joints")
+
+
+def load_program(path: str | Path) -> dict[str, Any]:
+    """Read and validate a program file; every problem raises one ProgramError naming the file and field."""
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except (OSError, UnicodeDecodeError) as exc:
+        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+        raise ProgramError(f"{path}: cannot read: {reason}") from None
+    try:
+        data = json.loads(text, parse_constant=_reject_constant)
+    except json.JSONDecodeError as exc:
+        raise ProgramError(f"{path}: not valid JSON: {exc.msg} at line {exc.lineno} column {exc.colno}") from None
+    except (ValueError, RecursionError) as exc:  # NaN / Infinity literals, absurd nesting
+        raise ProgramError(f"{path}: {exc}") from None
+    validate_program(data, source=str(path))
+    return data

@@ -1,0 +1,58 @@
+"""Rebuild the golden program of scenes/paper.json: `python tests/golden/regenerate.py`.
+
+The golden is the program of the paper scene picked in arrival order (the most downstream cube first)
+by the "sequential" planner record, with `planner.plan_time_s` left out (it is a wall-clock time) and
+the trajectory kept every DECIMATION-th sample so that the file stays small. The test builds the same
+view of a fresh program and compares the two with tolerances.
+"""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+from typing import Any
+
+from app.fileio import write_atomic
+from app.paths import DEFAULT_SCENE
+from app.problem import Problem
+from app.program import compile_program, dumps_program
+from app.scene import Scene, load_scene
+from app.simulate import simulate
+
+GOLDEN = Path(__file__).with_name("paper_sequential.program.json")
+DECIMATION = 20  # keep every 20th trajectory sample (every 0.2 s at dt = 0.01 s)
+PLANNER = {"name": "sequential", "seed": None, "params": {}, "plan_time_s": 0.0}
+
+
+def arrival_order(scene: Scene) -> list[str]:
+    """Cube ids by decreasing distance along the belt: the order in which they reach the arm."""
+    return [c.id for c in sorted(scene.cubes, key=lambda c: -float(scene.conveyor.along(c.xyz)))]
+
+
+def paper_program_dict(problem: Problem | None = None) -> dict[str, Any]:
+    """The full program of the paper scene in arrival order, as plain JSON."""
+    problem = problem if problem is not None else Problem(load_scene(DEFAULT_SCENE))
+    sim = simulate(problem, arrival_order(problem.scene))
+    return compile_program(sim, planner=PLANNER).to_dict()
+
+
+def golden_view(program: dict[str, Any]) -> dict[str, Any]:
+    """What the golden file holds: the program without plan_time_s, its trajectory decimated."""
+    view = copy.deepcopy(program)
+    del view["planner"]["plan_time_s"]
+    traj = view["trajectory"]
+    traj["decimation"] = DECIMATION
+    traj["t"] = traj["t"][::DECIMATION]
+    traj["q"] = traj["q"][::DECIMATION]
+    return view
+
+
+def main() -> None:
+    """Write tests/golden/paper_sequential.program.json."""
+    text = dumps_program(golden_view(paper_program_dict())) + "\n"
+    write_atomic(GOLDEN, lambda f: f.write(text))
+    print(f"wrote {GOLDEN}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,382 @@
+"""The planner web app: a viser server giving every browser tab its own cell, controls, session and playback."""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+import webbrowser
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import viser
+
+from app.paths import DEFAULT_SCENE
+from app.robot import available_robots
+from app.scene import Scene, load_scene
+from app.ui.cell import CellView
+from app.ui.controls import (
+    InputError,
+    PlanSettings,
+    SceneSettings,
+    parse_float,
+    parse_plan_settings,
+    parse_scene_settings,
+    scene_files,
+    scene_label,
+)
+from app.ui.listing import listing_markdown
+from app.ui.panel import NO_PLAN, PLAYBACK_RATES, ControlPanel
+from app.ui.scoreboard import CompareRow, compare_markdown, scoreboard_markdown
+from app.ui.session import Cell, Outcome, Session, program_json_bytes, trajectory_csv_bytes
+
+log = logging.getLogger(__name__)
+
+FRAME_S = 0.04  # playback loop period: 25 frames a second
+
+
+@dataclass(frozen=True, kw_only=True)
+class ServeSettings:
+    """Where the planner listens and which scene every new tab starts with."""
+
+    host: str = "127.0.0.1"  # only this machine, unless asked otherwise
+    port: int = 8080  # 0 lets the OS choose a free port
+    scene_path: Path = field(default=DEFAULT_SCENE)
+
+
+class ClientPage:
+    """One browser tab: its 3D cell, control panel and session; it is the session's listener."""
+
+    def __init__(
+        self,
+        client: viser.ClientHandle,
+        *,
+        files: dict[str, Path],
+        start_scene: Scene,
+        label: str,
+        alive: Callable[[], bool] = lambda: True,
+    ):
+        self.client = client
+        self.alive = alive  # False once the tab has gone (before its disconnect callback has run)
+        self._lock = threading.RLock()  # drawing and posing happen on several threads
+        self.view = CellView(client)
+        self.panel = ControlPanel(
+            client,
+            scenes=list(files),
+            scene=label,
+            robots=available_robots(),
+            robot=start_scene.robot.model,
+            speed=start_scene.conveyor.speed,
+        )
+        self.session = Session(files=files, listener=self)
+        self._wire()
+        settings, _, error = self.validate()
+        if settings is not None:
+            self.session.request_cell(settings)
+        else:
+            self.show_error(error)
+
+    # ------------------------------------------------------------------------------- controls
+    def validate(self) -> tuple[SceneSettings | None, PlanSettings | None, str]:
+        """Both groups of controls parsed; the message of the first refused value ('' when all are fine)."""
+        robots = available_robots()
+        scene: SceneSettings | None = None
+        plan: PlanSettings | None = None
+        errors = []
+        try:
+            scene = parse_scene_settings(
+                **self.panel.scene_values(), scenes=list(self.session.files), robots=robots
+            )
+        except InputError as exc:
+            errors.append(str(exc))
+        try:
+            plan = parse_plan_settings(**self.panel.plan_values())
+        except InputError as exc:
+            errors.append(str(exc))
+        return scene, plan, "; ".join(errors)
+
+    def _wire(self) -> None:
+        """Every callback checks that a person caused it (the server's own value updates have no client)."""
+        p = self.panel
+
+        def by_user(action: Callable[[viser.GuiEvent[Any]], None]) -> Callable[[viser.GuiEvent[Any]], None]:
+            def callback(event: viser.GuiEvent[Any]) -> None:
+                if event.client is not None:
+                    action(event)
+
+            return callback
+
+        for handle in (p.scene, p.scene_seed, p.n_cubes, p.robot, p.speed):
+            handle.on_update(by_user(lambda _: self.on_scene_changed()))
+        p.planner.on_update(by_user(lambda _: self.on_planner_changed()))
+        for handle in (p.plan_seed, p.population, p.generations, p.mutation_rate, p.crossover_rate):
+            handle.on_update(by_user(lambda _: self.on_plan_values_changed()))
+        p.plan_button.on_click(lambda _: self.on_plan())
+        p.compare_button.on_click(lambda _: self.on_compare())
+        p.cancel_button.on_click(lambda _: self.session.cancel())
+        p.play_pause.on_click(lambda event: self.on_play(event.target.value == "Play"))
+        p.time.on_update(by_user(lambda _: self.on_scrub(p.time.value)))
+        p.rate.on_update(by_user(lambda _: self.on_rate(p.rate.value)))
+        p.download_program.on_click(lambda _: self.download("program"))
+        p.download_csv.on_click(lambda _: self.download("trajectory"))
+
+    # The callbacks' work, as plain methods (tests call them directly).
+    def on_scene_changed(self) -> None:
+        """Scene controls changed: refuse bad values, else load the cell they describe."""
+        self.panel.show_random_controls()
+        scene, _, error = self.validate()
+        self.show_error(error)
+        if scene is not None:
+            self.session.request_cell(scene)
+
+    def on_planner_changed(self) -> None:
+        self.panel.show_ga_controls()
+        self.on_plan_values_changed()
+
+    def on_plan_values_changed(self) -> None:
+        self.show_error(self.validate()[2])
+
+    def on_plan(self) -> bool:
+        """Plan button: refuse bad values with a message, else plan in the worker. True if a plan started."""
+        scene, plan, error = self.validate()
+        self.show_error(error)
+        if scene is None or plan is None:
+            return False
+        self.session.request_plan(scene, plan)
+        return True
+
+    def on_compare(self) -> bool:
+        scene, plan, error = self.validate()
+        self.show_error(error)
+        if scene is None or plan is None:
+            return False
+        self.session.request_compare(scene, plan)
+        return True
+
+    def on_play(self, playing: bool) -> None:
+        self.session.set_playing(playing)
+
+    def on_scrub(self, t: Any) -> None:
+        try:
+            value = parse_float("Time", t, 0.0, max(self.session.t_end, 0.0), unit="s")
+        except InputError as exc:
+            self.show_error(str(exc))
+            return
+        self.render(self.session.seek(value))
+
+    def on_rate(self, rate: Any) -> None:
+        try:
+            self.session.clock.rate = parse_float("Playback speed", rate, *PLAYBACK_RATES)
+        except InputError as exc:
+            self.show_error(str(exc))
+            return
+        self.show_error(self.validate()[2])
+
+    def download(self, what: str) -> None:
+        outcome = self.session.outcome
+        if outcome is None:
+            self.show_error("Nothing to download yet: press Plan first.")
+            return
+        if what == "program":
+            name, content = outcome.download_name(".program.json"), program_json_bytes(outcome.program)
+        else:
+            name, content = outcome.download_name(".trajectory.csv"), trajectory_csv_bytes(outcome.program)
+        self.client.send_file_download(name, content, save_immediately=True)
+
+    # ------------------------------------------------------------------------ playback and drawing
+    def tick(self, wall_dt: float) -> None:
+        if self.session.advance(wall_dt):
+            self.render(self.session.clock.t)
+
+    def render(self, t: float) -> None:
+        """Pose the cell at playback time t and bring the clock, scoreboard and listing up to date."""
+        with self._lock:
+            playback = self.session.playback
+            if playback is None or not self.alive():
+                return
+            self.view.show(playback, t)
+            self.panel.show_time(t, playback.t_end)
+            outcome = self.session.outcome
+            if outcome is not None:
+                board = scoreboard_markdown(
+                    outcome.cell.scene,
+                    outcome.result,
+                    outcome.sequential,
+                    outcome.exact,
+                    t,
+                    exact_note=outcome.exact_note,
+                )
+                self.panel.set_markdown(self.panel.scoreboard, "scoreboard", board)
+                self.panel.set_markdown(self.panel.listing, "listing", listing_markdown(outcome.program, t))
+
+    def close(self) -> None:
+        self.session.close()
+
+    # ---------------------------------------------------------------------- SessionListener
+    def show_status(self, text: str, fraction: float | None) -> None:
+        if not self.alive():
+            return
+        self.panel.show_status(text, fraction)
+
+    def show_error(self, text: str) -> None:
+        if not self.alive():
+            return
+        self.panel.show_error(text)
+
+    def show_busy(self, busy: bool) -> None:
+        if not self.alive():
+            return
+        self.panel.show_busy(busy)
+
+    def show_cell(self, cell: Cell) -> None:
+        if not self.alive():
+            return
+        with self._lock:
+            self.view.draw(cell.problem)
+            p = self.panel
+            p.set_markdown(p.scoreboard, "scoreboard", NO_PLAN)
+            p.set_markdown(p.listing, "listing", "")
+            p.show_downloads(False)
+            p.convergence.visible = False
+            p.show_time_range(cell.playback.t_end)
+            self.render(0.0)
+
+    def show_outcome(self, outcome: Outcome) -> None:
+        if not self.alive():
+            return
+        with self._lock:
+            self.panel.show_history(outcome.result.history)
+            self.panel.show_time_range(outcome.playback.t_end)
+            self.panel.show_downloads(True)
+            self.render(self.session.clock.t)
+
+    def show_compare(self, rows: list[CompareRow], cell: Cell, plan: PlanSettings) -> None:
+        if not self.alive():
+            return
+        scene = cell.scene
+        caption = (
+            f"Cell *{scene.name}*: {scene.robot.model}, belt {scene.conveyor.speed:g} m/s, "
+            f"{len(scene.cubes)} cubes; planner seed {plan.seed}. "
+            + (
+                f"{plan.planner} ran with the page's GA parameters, the other GA with its defaults."
+                if plan.planner in ("ga", "ga-paper")
+                else "The GAs ran with their defaults."
+            )
+        )
+        self.panel.set_markdown(self.panel.compare, "compare", compare_markdown(rows, caption))
+
+
+class PlannerServer:
+    """The running planner: the viser server, one ClientPage per connected tab, and the playback loop."""
+
+    def __init__(self, settings: ServeSettings) -> None:
+        self.settings = settings
+        self.start_scene = load_scene(settings.scene_path)  # a broken scene fails here, before listening
+        self.files = scene_files(Path(settings.scene_path))
+        self._label = scene_label(Path(settings.scene_path), self.files)
+        self._pages: dict[int, ClientPage] = {}
+        self._pages_lock = threading.Lock()
+        self._stop = threading.Event()
+        self.server = viser.ViserServer(
+            host=settings.host, port=settings.port, label="SortCell planner", verbose=False
+        )
+        self.server.on_client_connect(self._connect)
+        self.server.on_client_disconnect(self._disconnect)
+        self._loop = threading.Thread(target=self._play, name="sortcell-playback", daemon=True)
+        self._loop.start()
+
+    def pages(self) -> dict[int, ClientPage]:
+        """The connected tabs' pages by client id (a copy)."""
+        with self._pages_lock:
+            return dict(self._pages)
+
+    @property
+    def port(self) -> int:
+        return self.server.get_port()
+
+    @property
+    def url(self) -> str:
+        host = self.settings.host
+        host = f"[{host}]" if ":" in host else host
+        return f"http://{host}:{self.port}"
+
+    def _connect(self, client: viser.ClientHandle) -> None:
+        try:
+            page = ClientPage(
+                client,
+                files=self.files,
+                start_scene=self.start_scene,
+                label=self._label,
+                alive=lambda: client.client_id in self.server.get_clients(),
+            )
+        except Exception:  # the tab went away while its page was being built
+            if client.client_id in self.server.get_clients():
+                log.exception("cannot build the planner page for client %s", client.client_id)
+            return
+        with self._pages_lock:
+            self._pages[client.client_id] = page
+        if client.client_id not in self.server.get_clients():  # disconnected meanwhile
+            self._disconnect(client)
+
+    def _disconnect(self, client: viser.ClientHandle) -> None:
+        with self._pages_lock:
+            page = self._pages.pop(client.client_id, None)
+        if page is not None:
+            page.close()
+
+    def _play(self) -> None:
+        last = time.monotonic()
+        while not self._stop.wait(FRAME_S):
+            now = time.monotonic()
+            dt, last = now - last, now
+            with self._pages_lock:
+                pages = list(self._pages.values())
+            live = self.server.get_clients()
+            for page in pages:
+                if page.client.client_id not in live:
+                    continue  # gone; its disconnect callback is on its way
+                try:
+                    page.tick(dt)
+                except Exception:
+                    if not page.session.closed:
+                        log.exception("playback of client %s failed", page.client.client_id)
+
+    def stop(self) -> None:
+        """Stop the playback loop, every session and the server."""
+        self._stop.set()
+        self._loop.join(timeout=2.0)
+        with self._pages_lock:
+            pages, self._pages = list(self._pages.values()), {}
+        for page in pages:
+            page.close()
+        self.server.stop()
+
+
+def start(host: str = "127.0.0.1", port: int = 8080, scene_path: Path | str = DEFAULT_SCENE) -> PlannerServer:
+    """Start the planner in the background and return it (call `.stop()` when done); for tests and embedding."""
+    return PlannerServer(ServeSettings(host=host, port=port, scene_path=Path(scene_path)))
+
+
+def serve(
+    *,
+    host: str = "127.0.0.1",
+    port: int = 8080,
+    scene_path: Path | str = DEFAULT_SCENE,
+    open_browser: bool = False,
+) -> None:
+    """Run the planner until Ctrl-C: print its address, optionally open a browser on it."""
+    planner = start(host, port, scene_path)
+    if port and planner.port != port:
+        print(f"port {port} is in use; listening on {planner.port} instead", flush=True)
+    print(f"SortCell planner at {planner.url}", flush=True)
+    if open_browser:
+        webbrowser.open(planner.url)
+    try:
+        while True:
+            time.sleep(3600)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        planner.stop()

@@ -1,0 +1,164 @@
+"""The planner page's control values: parsing and validation into frozen settings, with messages a person reads."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from app.errors import SortCellError
+from app.paths import SCENES_DIR
+from app.planning import GA_PLANNERS, PLANNER_NAMES
+
+RANDOM_SCENE = "random"
+
+# Ranges the page accepts. The library accepts more (population up to 100 000), but a plan the page
+# starts should finish in seconds; the command line is the place for very long runs.
+SEED_RANGE = (0, 2**31 - 1)
+CUBES_RANGE = (1, 200)
+SPEED_RANGE = (0.001, 0.5)  # m/s
+POPULATION_RANGE = (2, 5000)
+GENERATIONS_RANGE = (1, 10_000)
+RATE_RANGE = (0.0, 1.0)
+
+
+class InputError(SortCellError):
+    """A value typed into a control is refused; the message names the control and says what it accepts."""
+
+
+@dataclass(frozen=True, kw_only=True)
+class SceneSettings:
+    """Which cell to load: a scene file (or a random scene from a seed and a cube count), robot, belt speed."""
+
+    scene: str  # a key of scene_files(), or RANDOM_SCENE
+    scene_seed: int
+    n_cubes: int
+    robot: str
+    speed: float  # m/s
+
+
+@dataclass(frozen=True, kw_only=True)
+class PlanSettings:
+    """Which planner to run and with what parameters; the GA parameters are None for the other planners."""
+
+    planner: str
+    seed: int
+    population: int | None = None
+    generations: int | None = None
+    mutation_rate: float | None = None
+    crossover_rate: float | None = None
+
+    def ga_kwargs(self) -> dict[str, Any]:
+        """Keyword arguments for run_planner's GA parameters (empty for the non-GA planners)."""
+        if self.planner not in GA_PLANNERS:
+            return {}
+        return {
+            "population": self.population,
+            "generations": self.generations,
+            "mutation_rate": self.mutation_rate,
+            "crossover_rate": self.crossover_rate,
+        }
+
+
+def scene_files(extra: Path | None = None) -> dict[str, Path]:
+    """Scene choices by label: every file in scenes/ by its name, plus `extra` (if outside scenes/) by its path."""
+    files = {p.name: p for p in sorted(SCENES_DIR.glob("*.json"))}
+    if extra is not None and Path(extra).resolve() not in {p.resolve() for p in files.values()}:
+        files[str(extra)] = Path(extra)
+    return files
+
+
+def scene_label(path: Path, files: dict[str, Path]) -> str:
+    """The label under which `path` appears among the scene choices."""
+    for label, p in files.items():
+        if Path(p).resolve() == Path(path).resolve():
+            return label
+    return str(path)
+
+
+def parse_int(label: str, raw: Any, lo: int, hi: int) -> int:
+    """A whole number in [lo, hi] from a control value (int, integral float or text), else InputError."""
+    refusal = f"{label} must be a whole number from {lo} to {hi} (got {_shown(raw)})"
+    if isinstance(raw, bool):
+        raise InputError(refusal)
+    if isinstance(raw, str):
+        text = raw.strip()
+        try:
+            raw = int(text)
+        except ValueError:
+            try:
+                raw = float(text)
+            except ValueError:
+                raise InputError(refusal) from None
+    if isinstance(raw, float):
+        if not math.isfinite(raw) or not raw.is_integer():
+            raise InputError(refusal)
+        raw = int(raw)
+    if not isinstance(raw, int) or not lo <= raw <= hi:
+        raise InputError(refusal)
+    return raw
+
+
+def parse_float(label: str, raw: Any, lo: float, hi: float, *, unit: str = "") -> float:
+    """A finite number in [lo, hi] from a control value (number or text), else InputError."""
+    suffix = f" {unit}" if unit else ""
+    refusal = f"{label} must be a number from {lo:g} to {hi:g}{suffix} (got {_shown(raw)})"
+    if isinstance(raw, bool):
+        raise InputError(refusal)
+    if isinstance(raw, str):
+        try:
+            raw = float(raw.strip())
+        except ValueError:
+            raise InputError(refusal) from None
+    if not isinstance(raw, int | float) or not math.isfinite(raw) or not lo <= raw <= hi:
+        raise InputError(refusal)
+    return float(raw)
+
+
+def parse_choice(label: str, raw: Any, choices: tuple[str, ...] | list[str]) -> str:
+    if raw not in choices:
+        raise InputError(f"{label} must be one of {', '.join(choices)} (got {_shown(raw)})")
+    return str(raw)
+
+
+def parse_scene_settings(
+    *, scene: Any, scene_seed: Any, n_cubes: Any, robot: Any, speed: Any, scenes: list[str], robots: list[str]
+) -> SceneSettings:
+    """Validate the scene controls; the first bad value raises InputError naming its control."""
+    return SceneSettings(
+        scene=parse_choice("Scene", scene, [*scenes, RANDOM_SCENE]),
+        scene_seed=parse_int("Scene seed", scene_seed, *SEED_RANGE),
+        n_cubes=parse_int("Cubes", n_cubes, *CUBES_RANGE),
+        robot=parse_choice("Robot", robot, robots),
+        speed=parse_float("Belt speed", speed, *SPEED_RANGE, unit="m/s"),
+    )
+
+
+def parse_plan_settings(
+    *,
+    planner: Any,
+    seed: Any,
+    population: Any,
+    generations: Any,
+    mutation_rate: Any,
+    crossover_rate: Any,
+) -> PlanSettings:
+    """Validate the planner controls; GA parameters are checked (and kept) only for the GA planners."""
+    name = parse_choice("Planner", planner, PLANNER_NAMES)
+    plan_seed = parse_int("Planner seed", seed, *SEED_RANGE)
+    if name not in GA_PLANNERS:
+        return PlanSettings(planner=name, seed=plan_seed)
+    return PlanSettings(
+        planner=name,
+        seed=plan_seed,
+        population=parse_int("Population", population, *POPULATION_RANGE),
+        generations=parse_int("Generations", generations, *GENERATIONS_RANGE),
+        mutation_rate=parse_float("Mutation rate", mutation_rate, *RATE_RANGE),
+        crossover_rate=parse_float("Crossover rate", crossover_rate, *RATE_RANGE),
+    )
+
+
+def _shown(raw: Any) -> str:
+    text = repr(raw) if isinstance(raw, str) else str(raw)
+    return text if len(text) <= 40 else text[:37] + "..."

@@ -1,0 +1,205 @@
+"""The planner page's control panel for one browser tab: it owns every GUI handle and shows what it is told."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import viser
+
+from app.planning import DEFAULT_PLANNER, GA_PLANNERS, PLANNER_NAMES, ga_defaults
+from app.ui.controls import (
+    CUBES_RANGE,
+    GENERATIONS_RANGE,
+    POPULATION_RANGE,
+    RANDOM_SCENE,
+    RATE_RANGE,
+    SEED_RANGE,
+    SPEED_RANGE,
+)
+
+PLAYBACK_RATES = (0.1, 10.0)  # playback seconds per wall-clock second
+NO_PLAN = "No plan yet: choose a planner and press **Plan**."
+
+
+class ControlPanel:
+    """GUI folders of one client: cell, planner, playback, scoreboard, convergence, compare and program."""
+
+    def __init__(
+        self,
+        client: viser.ClientHandle,
+        *,
+        scenes: list[str],
+        scene: str,
+        robots: list[str],
+        robot: str,
+        speed: float,
+    ) -> None:
+        gui = client.gui
+        self.client = client
+        gui.configure_theme(control_width="medium", show_share_button=False, dark_mode=False)
+        gui.set_panel_label("SortCell planner")
+        defaults = ga_defaults(DEFAULT_PLANNER)
+
+        with gui.add_folder("Cell"):
+            self.scene = gui.add_dropdown("Scene", [*scenes, RANDOM_SCENE], initial_value=scene)
+            self.scene_seed = gui.add_number(
+                "Scene seed", 1, min=SEED_RANGE[0], max=SEED_RANGE[1], step=1, visible=False
+            )
+            self.n_cubes = gui.add_number(
+                "Cubes", 9, min=CUBES_RANGE[0], max=CUBES_RANGE[1], step=1, visible=False
+            )
+            self.robot = gui.add_dropdown("Robot", robots, initial_value=robot)
+            self.speed = gui.add_number(
+                "Belt speed (m/s)", speed, min=SPEED_RANGE[0], max=SPEED_RANGE[1], step=0.001
+            )
+
+        with gui.add_folder("Planner"):
+            self.planner = gui.add_dropdown("Planner", list(PLANNER_NAMES), initial_value=DEFAULT_PLANNER)
+            self.plan_seed = gui.add_number("Planner seed", 0, min=SEED_RANGE[0], max=SEED_RANGE[1], step=1)
+            self.population = gui.add_number(
+                "Population", defaults["population"], min=POPULATION_RANGE[0], max=POPULATION_RANGE[1], step=1
+            )
+            self.generations = gui.add_number(
+                "Generations", defaults["generations"], min=GENERATIONS_RANGE[0], max=GENERATIONS_RANGE[1], step=1
+            )
+            self.mutation_rate = gui.add_number(
+                "Mutation rate", defaults["mutation_rate"], min=RATE_RANGE[0], max=RATE_RANGE[1], step=0.01
+            )
+            self.crossover_rate = gui.add_number(
+                "Crossover rate", defaults["crossover_rate"], min=RATE_RANGE[0], max=RATE_RANGE[1], step=0.01
+            )
+            self.plan_button = gui.add_button("Plan", color="green", icon=viser.Icon.PLAYER_PLAY)
+            self.compare_button = gui.add_button("Compare all", icon=viser.Icon.TABLE)
+            self.cancel_button = gui.add_button("Cancel", color="red", visible=False)
+            self.progress = gui.add_progress_bar(0.0, visible=False, animated=True)
+            self.status = gui.add_markdown("")
+            self.error = gui.add_markdown("", visible=False)
+
+        with gui.add_folder("Playback"):
+            self.play_pause = gui.add_button_group("Playback", ("Play", "Pause"))
+            self.time = gui.add_slider("Time (s)", min=0.0, max=1.0, step=0.01, initial_value=0.0)
+            self.rate = gui.add_slider(
+                "Playback speed (x)", min=PLAYBACK_RATES[0], max=PLAYBACK_RATES[1], step=0.1, initial_value=1.0
+            )
+            self.clock = gui.add_markdown("t = 0.00 s")
+
+        with gui.add_folder("Scoreboard"):
+            self.scoreboard = gui.add_markdown(NO_PLAN)
+
+        with gui.add_folder("GA convergence"):
+            self.convergence_note = gui.add_markdown("Plan with a GA to see its best value per generation.")
+            self.convergence = gui.add_uplot(
+                data=(np.zeros(1), np.zeros(1)),
+                series=({"label": "generation"}, {"label": "best value", "stroke": "#d62728", "width": 2}),
+                title="best value per generation",
+                scales={"x": {"time": False}},
+                axes=({"label": "generation"}, {"label": "best value"}),
+                aspect=1.6,
+                visible=False,
+            )
+
+        with gui.add_folder("Compare all planners"):
+            self.compare = gui.add_markdown("Press **Compare all** to run every planner on this cell.")
+
+        with gui.add_folder("Program"):
+            self.download_program = gui.add_button(
+                "Download program (JSON)", icon=viser.Icon.DOWNLOAD, disabled=True
+            )
+            self.download_csv = gui.add_button(
+                "Download trajectory (CSV)", icon=viser.Icon.DOWNLOAD, disabled=True
+            )
+            self.listing = gui.add_markdown("")
+
+        self._shown: dict[str, str] = {}  # markdown last sent per element, to send only changes
+
+    # ----------------------------------------------------------------------------------- reading
+    def scene_values(self) -> dict[str, Any]:
+        return {
+            "scene": self.scene.value,
+            "scene_seed": self.scene_seed.value,
+            "n_cubes": self.n_cubes.value,
+            "robot": self.robot.value,
+            "speed": self.speed.value,
+        }
+
+    def plan_values(self) -> dict[str, Any]:
+        return {
+            "planner": self.planner.value,
+            "seed": self.plan_seed.value,
+            "population": self.population.value,
+            "generations": self.generations.value,
+            "mutation_rate": self.mutation_rate.value,
+            "crossover_rate": self.crossover_rate.value,
+        }
+
+    # ----------------------------------------------------------------------------------- showing
+    def set_markdown(self, handle: viser.GuiMarkdownHandle, key: str, text: str) -> None:
+        """Send markdown only when it changed: the playback loop calls this many times a second."""
+        if self._shown.get(key) != text:
+            self._shown[key] = text
+            handle.content = text
+
+    def show_error(self, text: str) -> None:
+        """A refusal or failure, in plain sight under the buttons; empty text hides it."""
+        self.set_markdown(self.error, "error", f"**⚠ {text}**" if text else "")
+        self.error.visible = bool(text)
+
+    def show_status(self, text: str, fraction: float | None) -> None:
+        self.set_markdown(self.status, "status", text)
+        if fraction is None:
+            self.progress.visible = False
+        else:
+            self.progress.value = float(np.clip(100.0 * fraction, 0.0, 100.0))
+            self.progress.visible = fraction < 1.0
+
+    def show_busy(self, busy: bool) -> None:
+        self.plan_button.disabled = busy
+        self.compare_button.disabled = busy
+        self.cancel_button.visible = busy
+        if busy:
+            self.progress.value = 0.0
+            self.progress.visible = True
+
+    def show_random_controls(self) -> None:
+        random = self.scene.value == RANDOM_SCENE
+        self.scene_seed.visible = random
+        self.n_cubes.visible = random
+
+    def show_ga_controls(self) -> None:
+        """GA parameters apply to the GA planners only; a GA's choice fills in its defaults."""
+        name = self.planner.value
+        ga = name in GA_PLANNERS
+        if ga:
+            d = ga_defaults(name)
+            self.population.value = d["population"]
+            self.generations.value = d["generations"]
+            self.mutation_rate.value = d["mutation_rate"]
+            self.crossover_rate.value = d["crossover_rate"]
+        for handle in (self.population, self.generations, self.mutation_rate, self.crossover_rate):
+            handle.disabled = not ga
+
+    def show_time_range(self, t_end: float) -> None:
+        self.time.max = round(max(t_end, 0.01), 2)
+
+    def show_time(self, t: float, t_end: float) -> None:
+        self.time.value = round(t, 2)
+        self.set_markdown(self.clock, "clock", f"t = {t:.2f} s of {t_end:.2f} s")
+
+    def show_history(self, history: tuple[float, ...]) -> None:
+        if history:
+            y = np.asarray(history, dtype=float)
+            self.convergence.data = (np.arange(1, len(y) + 1, dtype=float), y)
+            self.convergence.visible = True
+            self.set_markdown(
+                self.convergence_note, "convergence", f"{len(y)} generations, best value {y.max():g}."
+            )
+        else:
+            self.convergence.visible = False
+            self.set_markdown(
+                self.convergence_note, "convergence", "No convergence history: this planner is not a GA."
+            )
+
+    def show_downloads(self, enabled: bool) -> None:
+        self.download_program.disabled = not enabled
+        self.download_csv.disabled = not enabled

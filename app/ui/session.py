@@ -1,0 +1,390 @@
+"""One browser tab's planner session, free of viser: loading cells, planning and comparing in a worker thread.
+
+The page's callbacks only validate input and call `Session` methods, which return at once; the work runs
+on the session's own single worker thread, which is also the only thread that touches the session's
+Problem (its IK solver is not thread-safe). Results reach the page through a `SessionListener`; a
+listener that fails (a tab closed mid-plan) is logged and ignored, and a closed session cancels its plan
+at the planner's next progress report.
+"""
+
+from __future__ import annotations
+
+import logging
+import tempfile
+import threading
+import time
+from collections.abc import Callable
+from concurrent.futures import Future, ThreadPoolExecutor
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Protocol
+
+from app.errors import SortCellError
+from app.planning import PLANNER_NAMES, PlannerError, PlanResult, run_planner
+from app.problem import Problem
+from app.program import Program, compile_program, write_program_json, write_trajectory_csv
+from app.scene import Scene, load_scene, random_scene_dict, scene_from_dict
+from app.simulate import Simulation, simulate
+from app.ui.controls import RANDOM_SCENE, PlanSettings, SceneSettings
+from app.ui.playback import Playback
+from app.ui.scoreboard import CompareRow, compare_rows
+
+log = logging.getLogger(__name__)
+
+PROGRESS_INTERVAL_S = 0.1  # the page hears about planning progress at most this often
+
+
+class Cancelled(Exception):
+    """Raised inside a planner's progress callback to stop a plan nobody waits for any more."""
+
+
+# Progress as the page shows it: (what is happening, fraction done in [0, 1]).
+StatusCallback = Callable[[str, float], None]
+
+
+@dataclass(frozen=True, kw_only=True)
+class Cell:
+    """A loaded cell: the scene as the controls chose it, its problem tables and the belt-only playback."""
+
+    settings: SceneSettings
+    scene: Scene
+    problem: Problem
+    playback: Playback
+
+
+@dataclass(frozen=True, kw_only=True)
+class Outcome:
+    """A planned cycle and everything the page shows about it."""
+
+    cell: Cell
+    plan: PlanSettings
+    result: PlanResult
+    sequential: PlanResult
+    exact: PlanResult | None
+    exact_note: str  # why there is no exact optimum, when there is none
+    sim: Simulation
+    program: Program
+    playback: Playback
+
+    def download_name(self, suffix: str) -> str:
+        return f"sortcell-{self.cell.scene.name}-{self.result.planner}{suffix}"
+
+
+# ------------------------------------------------------------------------------------------ pure work
+def build_scene(settings: SceneSettings, files: dict[str, Path]) -> Scene:
+    """The scene the controls describe: a file or a random scene, with the chosen robot and belt speed."""
+    if settings.scene == RANDOM_SCENE:
+        data = random_scene_dict(seed=settings.scene_seed, n_cubes=settings.n_cubes, robot=settings.robot)
+        scene = scene_from_dict(data, source=data["name"])
+    else:
+        scene = load_scene(files[settings.scene])
+    if scene.robot.model != settings.robot:
+        scene = scene.with_robot(settings.robot)
+    if abs(scene.conveyor.speed - settings.speed) > 1e-12:
+        scene = scene.with_speed(settings.speed)
+    return scene
+
+
+def load_cell(settings: SceneSettings, files: dict[str, Path]) -> Cell:
+    """Build the scene and its problem tables (about 0.2 s for nine cubes); SortCellError on bad input."""
+    scene = build_scene(settings, files)
+    problem = Problem(scene)
+    return Cell(settings=settings, scene=scene, problem=problem, playback=Playback(problem, None))
+
+
+def plan_outcome(cell: Cell, plan: PlanSettings, status: StatusCallback | None = None) -> Outcome:
+    """Run the chosen planner, sequential and exact as references, then simulate and compile the program."""
+
+    def say(text: str, fraction: float) -> None:
+        if status is not None:
+            status(text, fraction)
+
+    problem = cell.problem
+    say(f"planning with {plan.planner}", 0.0)
+
+    def progress(fraction: float, best: float) -> None:
+        say(f"planning with {plan.planner}: best value so far {best:g}", 0.05 + 0.7 * float(fraction))
+
+    result = run_planner(problem, plan.planner, seed=plan.seed, progress=progress, **plan.ga_kwargs())
+    say("reference plans: sequential and exact", 0.75)
+    sequential = result if plan.planner == "sequential" else run_planner(problem, "sequential")
+    exact: PlanResult | None = result if plan.planner == "exact" else None
+    exact_note = ""
+    if exact is None:
+        try:
+            exact = run_planner(problem, "exact")
+        except PlannerError as exc:
+            exact_note = str(exc)
+    say("simulating the cycle", 0.8)
+    sim = simulate(problem, list(result.order))
+    say("compiling the program", 0.9)
+    program = compile_program(
+        sim,
+        planner={
+            "name": result.planner,
+            "seed": result.seed,
+            "params": result.params,
+            "plan_time_s": result.plan_time_s,
+        },
+    )
+    say("preparing the playback", 0.95)
+    playback = Playback(problem, sim)
+    return Outcome(
+        cell=cell,
+        plan=plan,
+        result=result,
+        sequential=sequential,
+        exact=exact,
+        exact_note=exact_note,
+        sim=sim,
+        program=program,
+        playback=playback,
+    )
+
+
+def compare_all(cell: Cell, plan: PlanSettings, status: StatusCallback | None = None) -> list[CompareRow]:
+    """Every planner on the cell, rated against exact. The chosen GA runs with the page's GA parameters,
+    the other GA with its defaults; all with the page's planner seed."""
+    results: dict[str, PlanResult | str] = {}
+    for n, name in enumerate(PLANNER_NAMES):
+        if status is not None:
+            status(f"comparing: {name}", n / len(PLANNER_NAMES))
+        kwargs = plan.ga_kwargs() if name == plan.planner else {}
+
+        def progress(fraction: float, best: float, n: int = n, name: str = name) -> None:
+            if status is not None:
+                status(f"comparing: {name} (best {best:g})", (n + float(fraction)) / len(PLANNER_NAMES))
+
+        try:
+            results[name] = run_planner(cell.problem, name, seed=plan.seed, progress=progress, **kwargs)
+        except PlannerError as exc:
+            results[name] = str(exc)
+    return compare_rows(results)
+
+
+def program_json_bytes(program: Program) -> bytes:
+    """The program file exactly as `write_program_json` writes it."""
+    with tempfile.TemporaryDirectory(prefix="sortcell-ui-") as tmp:
+        path = Path(tmp) / "program.json"
+        write_program_json(path, program)
+        return path.read_bytes()
+
+
+def trajectory_csv_bytes(program: Program) -> bytes:
+    """The trajectory file exactly as `write_trajectory_csv` writes it."""
+    with tempfile.TemporaryDirectory(prefix="sortcell-ui-") as tmp:
+        path = Path(tmp) / "trajectory.csv"
+        write_trajectory_csv(path, program)
+        return path.read_bytes()
+
+
+# ------------------------------------------------------------------------------------------- session
+class SessionListener(Protocol):
+    """What a session tells its page. Called from the worker thread; may raise if the page is gone."""
+
+    def show_status(self, text: str, fraction: float | None) -> None: ...
+
+    def show_error(self, text: str) -> None: ...
+
+    def show_busy(self, busy: bool) -> None: ...
+
+    def show_cell(self, cell: Cell) -> None: ...
+
+    def show_outcome(self, outcome: Outcome) -> None: ...
+
+    def show_compare(self, markdown_rows: list[CompareRow], cell: Cell, plan: PlanSettings) -> None: ...
+
+
+@dataclass(kw_only=True)
+class Clock:
+    """Playback time (s), whether it runs, and how many playback seconds pass per wall-clock second."""
+
+    t: float = 0.0
+    playing: bool = False
+    rate: float = 1.0
+
+
+class Session:
+    """State and work of one client; every public method returns at once."""
+
+    def __init__(self, *, files: dict[str, Path], listener: SessionListener) -> None:
+        self.files = files
+        self.listener = listener
+        self.cell: Cell | None = None
+        self.outcome: Outcome | None = None
+        self.clock = Clock()
+        self._lock = threading.RLock()
+        self._worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix="sortcell-plan")
+        self._closed = threading.Event()
+        self._cancel = threading.Event()
+        self._load_request = 0  # only the latest scene request is worth loading
+        self._busy = 0
+
+    # ------------------------------------------------------------------------------- requests
+    @property
+    def closed(self) -> bool:
+        return self._closed.is_set()
+
+    @property
+    def busy(self) -> bool:
+        return self._busy > 0
+
+    def request_cell(self, settings: SceneSettings) -> Future[None]:
+        """Load the cell the scene controls describe (superseded requests still waiting are skipped)."""
+        with self._lock:
+            self._load_request += 1
+            request = self._load_request
+        return self._submit(lambda: self._load_job(settings, request))
+
+    def request_plan(self, settings: SceneSettings, plan: PlanSettings) -> Future[None]:
+        """Plan on the cell of `settings` (loading it first if the controls changed since)."""
+        return self._submit(lambda: self._plan_job(settings, plan), busy=True)
+
+    def request_compare(self, settings: SceneSettings, plan: PlanSettings) -> Future[None]:
+        """Run every planner on the cell of `settings` and report the table."""
+        return self._submit(lambda: self._compare_job(settings, plan), busy=True)
+
+    def when_idle(self) -> Future[None]:
+        """A future that is done once every request made so far has been handled."""
+        return self._submit(lambda: None)
+
+    def cancel(self) -> None:
+        """Stop the running plan or comparison at its next progress report."""
+        self._cancel.set()
+
+    def close(self) -> None:
+        """The tab is gone: cancel the work, drop the queue, never call the listener again."""
+        self._closed.set()
+        self._cancel.set()
+        self._worker.shutdown(wait=False, cancel_futures=True)
+
+    # --------------------------------------------------------------------------------- clock
+    @property
+    def t_end(self) -> float:
+        playback = self.playback
+        return playback.t_end if playback is not None else 0.0
+
+    @property
+    def playback(self) -> Playback | None:
+        if self.outcome is not None:
+            return self.outcome.playback
+        return self.cell.playback if self.cell is not None else None
+
+    def seek(self, t: float) -> float:
+        with self._lock:
+            self.clock.t = min(max(0.0, float(t)), self.t_end)
+            return self.clock.t
+
+    def advance(self, wall_dt: float) -> bool:
+        """Move playback time on by wall_dt * rate when playing; stop at the end. True if time moved."""
+        with self._lock:
+            if not self.clock.playing:
+                return False
+            t = self.clock.t + wall_dt * self.clock.rate
+            if t >= self.t_end:
+                t, self.clock.playing = self.t_end, False
+            moved = t != self.clock.t
+            self.clock.t = t
+            return moved
+
+    def set_playing(self, playing: bool) -> None:
+        with self._lock:
+            if playing and self.clock.t >= self.t_end:
+                self.clock.t = 0.0  # play again from the start
+            self.clock.playing = playing
+
+    # ------------------------------------------------------------------------------------ jobs
+    def _submit(self, job: Callable[[], None], *, busy: bool = False) -> Future[None]:
+        if self.closed:
+            future: Future[None] = Future()
+            future.set_result(None)
+            return future
+
+        def run() -> None:
+            if self.closed:
+                return
+            if busy:
+                self._busy += 1
+                self._cancel.clear()
+                self._tell("show_busy", True)
+            try:
+                job()
+            except Cancelled:
+                self._tell("show_status", "cancelled", None)
+            except SortCellError as exc:
+                self._tell("show_error", str(exc))
+                self._tell("show_status", "", None)
+            except Exception as exc:  # a bug, but the page must live on: say so and keep serving
+                log.exception("planner session job failed")
+                self._tell("show_error", f"internal error: {type(exc).__name__}: {exc}")
+                self._tell("show_status", "", None)
+            finally:
+                if busy:
+                    self._busy -= 1
+                    self._tell("show_busy", False)
+
+        try:
+            return self._worker.submit(run)
+        except RuntimeError:  # shut down between the check and the submit
+            future = Future()
+            future.set_result(None)
+            return future
+
+    def _status_callback(self) -> StatusCallback:
+        last = [0.0]
+
+        def status(text: str, fraction: float) -> None:
+            if self._cancel.is_set() or self.closed:
+                raise Cancelled()
+            now = time.monotonic()
+            if now - last[0] >= PROGRESS_INTERVAL_S or fraction <= 0.0:
+                last[0] = now
+                self._tell("show_status", text, fraction)
+
+        return status
+
+    def _ensure_cell(self, settings: SceneSettings) -> Cell:
+        cell = self.cell
+        if cell is None or cell.settings != settings:
+            self._tell("show_status", "loading the cell", 0.0)
+            cell = load_cell(settings, self.files)
+            with self._lock:
+                self.cell, self.outcome = cell, None
+                self.clock.t, self.clock.playing = 0.0, False
+            self._tell("show_cell", cell)
+        return cell
+
+    def _load_job(self, settings: SceneSettings, request: int) -> None:
+        if request != self._load_request:
+            return  # a newer request is queued behind this one
+        self._ensure_cell(settings)
+        self._tell("show_status", "", None)
+
+    def _plan_job(self, settings: SceneSettings, plan: PlanSettings) -> None:
+        cell = self._ensure_cell(settings)
+        outcome = plan_outcome(cell, plan, self._status_callback())
+        if self.closed:
+            return
+        with self._lock:
+            self.outcome = outcome
+            self.clock.t, self.clock.playing = 0.0, True
+        self._tell("show_outcome", outcome)
+        self._tell(
+            "show_status", f"planned with {plan.planner} in {outcome.result.plan_time_s * 1000:.0f} ms", 1.0
+        )
+
+    def _compare_job(self, settings: SceneSettings, plan: PlanSettings) -> None:
+        cell = self._ensure_cell(settings)
+        rows = compare_all(cell, plan, self._status_callback())
+        self._tell("show_compare", rows, cell, plan)
+        self._tell("show_status", "compared every planner", 1.0)
+
+    def _tell(self, method: str, *args: object) -> None:
+        """Call the listener unless the session is closed; a failing listener (page gone) is only logged."""
+        if self.closed:
+            return
+        try:
+            getattr(self.listener, method)(*args)
+        except Exception:
+            if not self.closed:
+                log.exception("planner page update %s failed", method)

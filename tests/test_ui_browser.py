@@ -1,0 +1,153 @@
+"""The planner page in a real browser: Debian's chromium, driven by Playwright, renders viser in software."""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+from app.paths import DEFAULT_SCENE
+from app.planning import DEFAULT_PLANNER, run_planner
+from app.problem import Problem
+from app.scene import load_scene
+
+pytestmark = pytest.mark.browser
+
+CHROMIUM = Path("/usr/bin/chromium")
+REPO = Path(__file__).resolve().parent.parent
+SCREENSHOT_COPY = Path("/tmp/sortcell_ui.png")
+# The flags that make headless chromium render viser's WebGL in software, here (see DESIGN.md).
+CHROMIUM_FLAGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--use-angle=swiftshader",
+    "--enable-unsafe-swiftshader",
+]
+
+# CI sets SORTCELL_REQUIRE_BROWSER=1: there a missing browser is a failure, not a skip.
+REQUIRED = os.environ.get("SORTCELL_REQUIRE_BROWSER") == "1"
+
+
+def _missing(reason: str) -> None:
+    if REQUIRED:
+        pytest.fail(f"SORTCELL_REQUIRE_BROWSER=1 but {reason}", pytrace=False)
+    pytest.skip(reason, allow_module_level=True)
+
+
+if not CHROMIUM.exists():
+    _missing(f"{CHROMIUM} is missing (install it with: apt-get install -y chromium)")
+try:
+    from playwright import sync_api
+except ImportError:
+    _missing("the Python package playwright is missing (pip install playwright)")
+
+
+def free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture
+def server_url() -> Iterator[str]:
+    """`sortcell serve` on a free port, in its own process, as a user would run it."""
+    port = free_port()
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "app", "serve", "--port", str(port)],
+        cwd=REPO,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    try:
+        assert proc.stdout is not None
+        url = None
+        for line in proc.stdout:
+            match = re.search(r"SortCell planner at (http://\S+)", line)
+            if match:
+                url = match.group(1)
+                break
+        assert url == f"http://127.0.0.1:{port}", f"server did not start (exit code {proc.poll()})"
+        yield url
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+def test_plan_scrub_download_and_verify_in_a_real_browser(server_url: str, tmp_path: Path):
+    expected = run_planner(Problem(load_scene(DEFAULT_SCENE)), DEFAULT_PLANNER, seed=0).value
+    t0 = time.monotonic()
+    with sync_api.sync_playwright() as pw:
+        context = pw.chromium.launch_persistent_context(
+            str(tmp_path / "profile"),
+            executable_path=str(CHROMIUM),
+            headless=True,
+            args=CHROMIUM_FLAGS,
+            viewport={"width": 800, "height": 600},
+            accept_downloads=True,
+        )
+        try:
+            page = context.pages[0] if context.pages else context.new_page()
+            page.set_default_timeout(30_000)
+            page.goto(server_url)
+            plan = page.get_by_role("button", name="Plan", exact=True)
+            plan.wait_for()
+            close = page.locator(".mantine-Notification-closeButton")  # "software WebGL" notice
+            if close.count():
+                close.first.click()
+
+            # Plan: the scoreboard shows the value the library computes for the same scene, planner, seed.
+            page.get_by_text("No plan yet").wait_for()
+            plan.click()
+            page.get_by_text(f"Planned value: {expected:g}").wait_for()
+            page.get_by_text("exact optimum").wait_for()
+
+            # Pause, then scrub: type a time into the box beside the time slider.
+            page.get_by_role("button", name="Pause", exact=True).click()
+            slider_id = page.locator("label", has_text="Time (s)").get_attribute("for")
+            box = (
+                page.locator(f"[id='{slider_id}']").locator("xpath=..").locator("input.mantine-NumberInput-input")
+            )
+            box.fill("12.5")
+            box.press("Enter")
+            page.get_by_text("t = 12.50 s of").wait_for()
+            page.get_by_text("at t = 12.5 s").wait_for()
+
+            # Download the program and check it with `sortcell verify`.
+            with page.expect_download() as info:
+                page.get_by_role("button", name="Download program (JSON)").click()
+            program = tmp_path / info.value.suggested_filename
+            info.value.save_as(program)
+            assert program.name.endswith(".program.json")
+
+            # Screenshot of the cell at t = 12.5 s (arm, belt, bins, cubes) beside the scoreboard.
+            page.get_by_text("Planned value").scroll_into_view_if_needed()
+            page.wait_for_timeout(500)
+            shot = tmp_path / "sortcell_ui.png"
+            page.screenshot(path=str(shot))
+            shutil.copyfile(shot, SCREENSHOT_COPY)
+        finally:
+            context.close()
+    verify = subprocess.run(
+        [sys.executable, "-m", "app", "verify", str(program)], cwd=REPO, capture_output=True, text=True, timeout=60
+    )
+    assert verify.returncode == 0, verify.stdout + verify.stderr
+    assert time.monotonic() - t0 < 60

@@ -8,6 +8,7 @@ from __future__ import annotations
 import argparse
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
 from app.errors import SortCellError
 from app.paths import DEFAULT_SCENE
@@ -65,9 +66,132 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _csv_list(text: str) -> list[str]:
+    return [x.strip() for x in text.split(",") if x.strip()]
+
+
+def cmd_plan(args: argparse.Namespace) -> int:
+    from app.planning import run_planner
+    from app.problem import Problem
+    from app.report import plan_table
+
+    for target in (args.output, args.csv):  # refuse before any work, and before writing either file
+        if target and not Path(target).resolve().parent.is_dir():
+            raise FileNotFoundError(f"{target}: folder {Path(target).parent} does not exist")
+    scene = _load(args.scene, args.robot)
+    problem = Problem(scene)
+    result = run_planner(
+        problem,
+        args.planner,
+        seed=args.seed,
+        population=args.population,
+        generations=args.generations,
+        mutation_rate=args.mutation_rate,
+        crossover_rate=args.crossover_rate,
+    )
+    print(plan_table(problem, result))
+    if args.output or args.csv:
+        from app.program import compile_program, write_program_json, write_trajectory_csv
+        from app.simulate import simulate
+
+        sim = simulate(problem, list(result.order))
+        program = compile_program(
+            sim,
+            planner={
+                "name": result.planner,
+                "seed": result.seed,
+                "params": result.params,
+                "plan_time_s": result.plan_time_s,
+            },
+        )
+        if args.output:
+            write_program_json(args.output, program)
+            print(f"wrote {args.output}: {len(program.instructions)} instructions, {len(program.t)} samples")
+        if args.csv:
+            write_trajectory_csv(args.csv, program)
+            print(f"wrote {args.csv}")
+    return 0
+
+
+def cmd_verify(args: argparse.Namespace) -> int:
+    from app.verify import EXIT_MALFORMED, EXIT_VALID, verify_file
+
+    code, lines = verify_file(args.program)
+    if code == EXIT_MALFORMED:
+        print(f"sortcell: error: {lines[0]}", file=sys.stderr)
+    else:
+        for line in lines:
+            print(line)
+        if code == EXIT_VALID:
+            print(f"{args.program}: valid")
+    return code
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    from tqdm import tqdm
+
+    from app.experiment import run_comparison, summarise
+    from app.planning import PLANNER_NAMES, PlannerError
+    from app.report import choices_table, comparison_dict, plot_comparison, summary_table
+    from app.scene import load_scene, random_scene_dict, scene_from_dict
+
+    planners = _csv_list(args.planners) if args.planners else list(PLANNER_NAMES)
+    for p in planners:
+        if p not in PLANNER_NAMES:
+            raise PlannerError(f"--planners: unknown planner {p!r} (known: {', '.join(PLANNER_NAMES)})")
+    if args.scenes:
+        scenes = [load_scene(f) for f in args.scenes]
+        if args.robot:
+            scenes = [s.with_robot(args.robot) for s in scenes]
+    else:
+        if not 1 <= args.sets <= 100_000:
+            raise PlannerError(f"--sets must be from 1 to 100000, got {args.sets}")
+        scenes = []
+        for n in range(args.sets):
+            data = random_scene_dict(seed=args.seed + n, n_cubes=args.cubes, robot=args.robot)
+            scenes.append(scene_from_dict(data, source=data["name"]))
+    with tqdm(total=len(scenes), desc="compare", unit="scene", disable=None, leave=False) as bar:
+        results = run_comparison(scenes, planners, seed=args.seed, on_scene=lambda _n: bar.update())
+    rows = summarise(results, planners)
+    if len(results) <= 10:
+        for p in planners:
+            print(choices_table(results, p))
+            print()
+    else:
+        print(f"({len(results)} sets: per-set tables omitted, see --json)")
+    print(summary_table(rows))
+    if args.plot:
+        plot_comparison(args.plot, results, rows)
+        print(f"wrote {args.plot}")
+    if args.json:
+        from app.fileio import write_json_atomic
+
+        write_json_atomic(args.json, comparison_dict(results, rows, seed=None if args.scenes else args.seed))
+        print(f"wrote {args.json}")
+    return 0
+
+
+def cmd_serve(args: argparse.Namespace) -> int:
+    from app.ui import serve
+
+    if not 0 <= args.port <= 65535:
+        raise SortCellError(f"--port must be from 0 to 65535, got {args.port}")
+    serve(host=args.host, port=args.port, scene_path=args.scene, open_browser=args.open)
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
+    from app.planning import DEFAULT_PLANNER, PLANNER_NAMES
+
     parser = _Parser(prog="sortcell", description=__doc__.splitlines()[0])
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    p = sub.add_parser("serve", help="start the browser planner (http://127.0.0.1:8080)")
+    p.add_argument("--host", default="127.0.0.1", help="address to bind (default 127.0.0.1: this machine only)")
+    p.add_argument("--port", type=int, default=8080, help="port (default 8080; 0 picks a free one)")
+    p.add_argument("--scene", default=str(DEFAULT_SCENE), help="scene every new tab starts with")
+    p.add_argument("--open", action="store_true", help="open a browser on the page")
+    p.set_defaults(func=cmd_serve)
 
     p = sub.add_parser("scene", help="write a random paper-like scene")
     p.add_argument("--seed", type=int, required=True)
@@ -81,6 +205,34 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--order", default=None, help="comma-separated cube ids (default: arrival order)")
     p.add_argument("--robot", default=None, help="override the scene's robot model")
     p.set_defaults(func=cmd_simulate)
+
+    p = sub.add_parser("plan", help="plan a scene and print the chosen picks")
+    p.add_argument("--scene", default=str(DEFAULT_SCENE))
+    p.add_argument("--planner", default=DEFAULT_PLANNER, choices=PLANNER_NAMES)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--robot", default=None, help="override the scene's robot model")
+    p.add_argument("--population", type=int, default=None, help="GA population size")
+    p.add_argument("--generations", type=int, default=None, help="GA generations")
+    p.add_argument("--mutation-rate", type=float, default=None, help="GA mutation probability (0..1)")
+    p.add_argument("--crossover-rate", type=float, default=None, help="GA crossover probability (0..1)")
+    p.add_argument("-o", "--output", default=None, help="write the robot program (sortcell.program/1 JSON)")
+    p.add_argument("--csv", default=None, help="write the joint trajectory as CSV")
+    p.set_defaults(func=cmd_plan)
+
+    p = sub.add_parser("verify", help="replay a robot program independently and check it")
+    p.add_argument("program", help="a sortcell.program/1 JSON file")
+    p.set_defaults(func=cmd_verify)
+
+    p = sub.add_parser("compare", help="the paper's experiment: every planner on many scenes, against the optimum")
+    p.add_argument("--sets", type=int, default=5, help="number of random paper-like scenes")
+    p.add_argument("--seed", type=int, default=0, help="seed of the first scene (then seed+1, ...)")
+    p.add_argument("--cubes", type=int, default=9)
+    p.add_argument("--robot", default=None)
+    p.add_argument("--scenes", nargs="+", default=None, help="scene files instead of random scenes")
+    p.add_argument("--planners", default=None, help="comma-separated (default: all)")
+    p.add_argument("--plot", default=None, help="write the paper's Fig. 2 as PNG")
+    p.add_argument("--json", default=None, help="write every number per scene and planner")
+    p.set_defaults(func=cmd_compare)
     return parser
 
 

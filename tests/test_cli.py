@@ -63,3 +63,62 @@ def test_unknown_cube_ids_missing_files_and_bad_arguments_are_one_line_errors(tm
     )
     assert not (tmp_path / "z.json").exists()
     _assert_one_line_error(sortcell("simulate", "--robot", "ur5"), "ur5")
+
+
+def test_plan_prints_the_chosen_cubes_value_cycle_time_and_plan_time():
+    out = sortcell("plan", "--planner", "exact")
+    assert out.returncode == 0, out.stderr
+    assert "planner exact" in out.stdout.splitlines()[0]
+    last = out.stdout.splitlines()[-1]
+    assert last.startswith("total value ") and "cycle time" in last and "plan time" in last
+
+
+def test_plan_refuses_bad_ga_parameters_in_one_line():
+    _assert_one_line_error(sortcell("plan", "--population", "0"), "population")
+    _assert_one_line_error(sortcell("plan", "--mutation-rate", "2"), "mutation_rate")
+    _assert_one_line_error(sortcell("plan", "--planner", "annealing"), "--planner")
+
+
+def test_compare_prints_the_papers_tables_and_writes_json_and_a_plot(tmp_path):
+    js, png = tmp_path / "c.json", tmp_path / "c.png"
+    out = sortcell("compare", "--sets", "2", "--planners", "sequential,ga", "--json", str(js), "--plot", str(png))
+    assert out.returncode == 0, out.stderr
+    assert "Choice/Set" in out.stdout and "Total value" in out.stdout and "ratio to exact" in out.stdout
+    data = json.loads(js.read_text())
+    assert len(data["scenes"]) == 2
+    for sc in data["scenes"]:
+        assert sc["cubes"] == 9
+        assert set(sc["results"]) == {"sequential", "ga", "exact"}
+        assert sc["results"]["ga"]["value"] <= sc["results"]["exact"]["value"]
+        assert isinstance(sc["results"]["ga"]["picked"], list) and sc["results"]["ga"]["plan_time_s"] > 0
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_plan_exports_a_program_and_trajectory_that_verify_accepts(tmp_path):
+    prog, csv = tmp_path / "program.json", tmp_path / "traj.csv"
+    out = sortcell("plan", "--planner", "ga", "--seed", "3", "-o", str(prog), "--csv", str(csv))
+    assert out.returncode == 0, out.stderr
+    data = json.loads(prog.read_text())
+    assert (
+        data["format"] == "sortcell.program/1" and data["planner"]["name"] == "ga" and data["planner"]["seed"] == 3
+    )
+    assert csv.read_text().splitlines()[0] == "t," + ",".join(data["robot"]["joint_names"])
+    ok = sortcell("verify", str(prog))
+    assert ok.returncode == 0, ok.stdout + ok.stderr
+    data["summary"]["total_value"] += 2
+    tampered = tmp_path / "tampered.json"
+    tampered.write_text(json.dumps(data))
+    bad = sortcell("verify", str(tampered))
+    assert bad.returncode == 1 and "summary" in bad.stdout
+
+
+def test_verify_gives_one_line_and_exit_code_2_on_a_malformed_file(tmp_path):
+    broken = tmp_path / "broken.json"
+    broken.write_text('{"format": "sortcell.program/1"')
+    _assert_one_line_error(sortcell("verify", str(broken)), str(broken))
+
+
+def test_plan_writes_nothing_when_the_output_folder_is_missing(tmp_path):
+    target = tmp_path / "missing" / "p.json"
+    _assert_one_line_error(sortcell("plan", "-o", str(target)), "does not exist")
+    assert not target.parent.exists()

@@ -95,15 +95,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
         from app.simulate import simulate
 
         sim = simulate(problem, list(result.order))
-        program = compile_program(
-            sim,
-            planner={
-                "name": result.planner,
-                "seed": result.seed,
-                "params": result.params,
-                "plan_time_s": result.plan_time_s,
-            },
-        )
+        program = compile_program(sim, planner=result.record())
         if args.output:
             write_program_json(args.output, program)
             print(f"wrote {args.output}: {len(program.instructions)} instructions, {len(program.t)} samples")

@@ -12,15 +12,14 @@ import json
 import math
 import os
 from dataclasses import dataclass
-from functools import cache
 from pathlib import Path
 from typing import IO, TYPE_CHECKING, Any
 
-import jsonschema
 import numpy as np
 
 from app.errors import SortCellError
 from app.fileio import write_atomic
+from app.jsonio import read_json, schema_error
 from app.paths import REPO_ROOT
 
 if TYPE_CHECKING:
@@ -284,23 +283,6 @@ def write_trajectory_csv(path: str | Path, program: Program) -> None:
 
 
 # ------------------------------------------------------------------------------------------ reading
-@cache
-def _validator() -> jsonschema.Draft202012Validator:
-    return jsonschema.Draft202012Validator(json.loads(SCHEMA_PATH.read_text()))
-
-
-def _field(path: Any) -> str:
-    """JSON path like instructions[3].q from a jsonschema error path."""
-    out = ""
-    for part in path:
-        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
-    return out or "(top level)"
-
-
-def _reject_constant(name: str) -> Any:
-    raise ValueError(f"{name} is not a number JSON allows")
-
-
 def _first_non_finite(node: Any, field: str) -> str | None:
     if isinstance(node, dict):
         for k, v in node.items():
@@ -324,11 +306,9 @@ def validate_program(data: Any, *, source: str = "<program>") -> None:
     bad = _first_non_finite(data, "")
     if bad:
         raise ProgramError(f"{source}: {bad}: must be a finite number")
-    errors = sorted(_validator().iter_errors(data), key=lambda e: (len(e.absolute_path), list(e.absolute_path)))
-    if errors:
-        err = errors[0]
-        message = err.message if len(err.message) < 200 else err.message[:200] + "..."
-        raise ProgramError(f"{source}: {_field(err.absolute_path)}: {message}")
+    problem = schema_error(SCHEMA_PATH, data)
+    if problem:
+        raise ProgramError(f"{source}: {problem}")
     n = len(data["robot"]["joint_names"])
     limits = data["robot"]["limits"]
     for key in ("position", "velocity", "acceleration"):
@@ -350,17 +330,6 @@ def validate_program(data: Any, *, source: str = "<program>") -> None:
 
 def load_program(path: str | Path) -> dict[str, Any]:
     """Read and validate a program file; every problem raises one ProgramError naming the file and field."""
-    path = Path(path)
-    try:
-        text = path.read_text()
-    except (OSError, UnicodeDecodeError) as exc:
-        reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
-        raise ProgramError(f"{path}: cannot read: {reason}") from None
-    try:
-        data = json.loads(text, parse_constant=_reject_constant)
-    except json.JSONDecodeError as exc:
-        raise ProgramError(f"{path}: not valid JSON: {exc.msg} at line {exc.lineno} column {exc.colno}") from None
-    except (ValueError, RecursionError) as exc:  # NaN / Infinity literals, absurd nesting
-        raise ProgramError(f"{path}: {exc}") from None
+    data = read_json(path, ProgramError)
     validate_program(data, source=str(path))
     return data

@@ -7,17 +7,15 @@ needs no kinematics; whether bins and cubes are within reach is checked when the
 from __future__ import annotations
 
 import copy
-import json
 import math
 from dataclasses import dataclass
-from functools import cache
 from pathlib import Path
 from typing import Any
 
-import jsonschema
 import numpy as np
 
 from app.errors import SceneError
+from app.jsonio import read_json, schema_error
 from app.paths import DEFAULT_SCENE, ROBOTS_DIR
 
 SCENE_FORMAT = "sortcell.scene/1"
@@ -167,45 +165,16 @@ class Scene:
         return scene_from_dict(data, source=self.source)
 
 
-@cache
-def _validator() -> jsonschema.Draft202012Validator:
-    return jsonschema.Draft202012Validator(json.loads(SCHEMA_PATH.read_text()))
-
-
-def _field(path: Any) -> str:
-    """JSON path like cubes[3].xyz from a jsonschema error path."""
-    out = ""
-    for part in path:
-        out += f"[{part}]" if isinstance(part, int) else (f".{part}" if out else str(part))
-    return out or "(top level)"
-
-
-def _reject_constant(name: str) -> Any:
-    raise ValueError(f"{name} is not a number JSON allows")
-
-
 def load_scene(path: str | Path) -> Scene:
     """Read and validate a scene file; every problem raises SceneError naming the file and the field."""
-    path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise SceneError(f"{path}: cannot read: {exc.strerror or exc}") from None
-    try:
-        data = json.loads(text, parse_constant=_reject_constant)
-    except json.JSONDecodeError as exc:
-        raise SceneError(f"{path}: not valid JSON: {exc.msg} at line {exc.lineno} column {exc.colno}") from None
-    except ValueError as exc:  # NaN / Infinity literals
-        raise SceneError(f"{path}: {exc}") from None
-    return scene_from_dict(data, source=str(path))
+    return scene_from_dict(read_json(path, SceneError), source=str(path))
 
 
 def scene_from_dict(data: Any, *, source: str = "<scene>") -> Scene:
     """Validate a scene given as parsed JSON and build the frozen Scene."""
-    errors = sorted(_validator().iter_errors(data), key=lambda e: (len(e.absolute_path), list(e.absolute_path)))
-    if errors:
-        err = errors[0]
-        raise SceneError(f"{source}: {_field(err.absolute_path)}: {err.message}")
+    problem = schema_error(SCHEMA_PATH, data)
+    if problem:
+        raise SceneError(f"{source}: {problem}")
     _check_finite(data, source, "")
     where = source
 

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from typing import Any
 
 import numpy as np
@@ -37,6 +37,33 @@ class PlanResult:
 
     def cube_ids(self, problem: Problem) -> list[str]:
         return [problem.scene.cubes[i].id for i in self.order]
+
+    def record(self) -> dict[str, Any]:
+        """What a robot program stores about the planner that made it."""
+        return {"name": self.planner, "seed": self.seed, "params": self.params, "plan_time_s": self.plan_time_s}
+
+
+@dataclass(frozen=True, kw_only=True)
+class GAParams:
+    """Settings every GA shares, validated on construction; subclasses set their own defaults."""
+
+    population: int
+    generations: int
+    mutation_rate: float
+    crossover_rate: float
+    patience: int  # stop after this many generations without a better plan
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        check_int("population", self.population, 2, 100_000)
+        check_int("generations", self.generations, 1, 1_000_000)
+        check_int("patience", self.patience, 1, 1_000_000)
+        check_rate("mutation_rate", self.mutation_rate)
+        check_rate("crossover_rate", self.crossover_rate)
+
+    def params(self) -> dict[str, Any]:
+        """The settings without the seed, as plain values."""
+        return {k: v for k, v in asdict(self).items() if k != "seed"}
 
 
 def arrival_order(problem: Problem) -> list[int]:

@@ -10,11 +10,11 @@ plan that frees the arm earliest, which keeps the search moving across plateaus 
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 
-from app.planning.base import Progress, check_int, check_rate, complete
+from app.planning.base import GAParams, Progress, check_int, complete
 from app.planning.heuristics import greedy, sequential, spt
 from app.planning.operators import insert_mutation, neighbourhood_maps, order_crossover, swap_mutation
 from app.problem import Problem
@@ -23,26 +23,20 @@ TIE_BREAK = 1e-4  # fitness = value - TIE_BREAK * end time (s); far below one po
 
 
 @dataclass(frozen=True, kw_only=True)
-class GAOptions:
+class GAOptions(GAParams):
+    """Defaults tuned on random paper-like scenes (benchmarks/bench_planners.py)."""
+
     population: int = 24
     generations: int = 60
     mutation_rate: float = 0.4
     crossover_rate: float = 0.9
-    patience: int = 6  # stop after this many generations without a better plan
+    patience: int = 6
     local_search: bool = True
     kicks: int = 2  # per generation: perturb the best plan by two random moves, climb, keep if no worse
-    seed: int = 0
 
     def __post_init__(self) -> None:
-        check_int("population", self.population, 2, 100_000)
-        check_int("generations", self.generations, 1, 1_000_000)
-        check_int("patience", self.patience, 1, 1_000_000)
+        super().__post_init__()
         check_int("kicks", self.kicks, 0, 1000)
-        check_rate("mutation_rate", self.mutation_rate)
-        check_rate("crossover_rate", self.crossover_rate)
-
-    def params(self) -> dict:
-        return {k: v for k, v in asdict(self).items() if k != "seed"}
 
 
 def _fitness(problem: Problem, pop: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -14,33 +14,24 @@ generations. The paper gives no crossover rate; Algorithm 1 always crosses, henc
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 
-from app.planning.base import Progress, check_int, check_rate
+from app.planning.base import GAParams, Progress
 from app.planning.operators import paper_mutation, random_chromosome, single_point_crossover
 from app.problem import Problem
 
 
 @dataclass(frozen=True, kw_only=True)
-class GAPaperOptions:
+class GAPaperOptions(GAParams):
+    """Table 1's parameters."""
+
     population: int = 20
     generations: int = 110
     mutation_rate: float = 0.15
     crossover_rate: float = 1.0
     patience: int = 80
-    seed: int = 0
-
-    def __post_init__(self) -> None:
-        check_int("population", self.population, 2, 100_000)
-        check_int("generations", self.generations, 1, 1_000_000)
-        check_int("patience", self.patience, 1, 1_000_000)
-        check_rate("mutation_rate", self.mutation_rate)
-        check_rate("crossover_rate", self.crossover_rate)
-
-    def params(self) -> dict:
-        return {k: v for k, v in asdict(self).items() if k != "seed"}
 
 
 def _pad(chromosomes: list[np.ndarray], n: int) -> np.ndarray:

@@ -118,15 +118,7 @@ def plan_outcome(cell: Cell, plan: PlanSettings, status: StatusCallback | None =
     say("simulating the cycle", 0.8)
     sim = simulate(problem, list(result.order))
     say("compiling the program", 0.9)
-    program = compile_program(
-        sim,
-        planner={
-            "name": result.planner,
-            "seed": result.seed,
-            "params": result.params,
-            "plan_time_s": result.plan_time_s,
-        },
-    )
+    program = compile_program(sim, planner=result.record())
     say("preparing the playback", 0.95)
     playback = Playback(problem, sim)
     return Outcome(

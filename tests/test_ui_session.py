@@ -315,37 +315,57 @@ def test_two_sessions_plan_independently():
     sb.close()
 
 
+class ClosingRecorder(Recorder):
+    """Closes the tab as soon as planning starts, and notes how much it had been told by then."""
+
+    session: Session | None = None
+    calls_at_close: int | None = None
+
+    def show_status(self, text, fraction):
+        super().show_status(text, fraction)
+        if text.startswith("planning with") and self.session is not None and self.calls_at_close is None:
+            self.calls_at_close = len(self.calls)
+            self.session.close()
+
+
 def test_closing_a_session_mid_plan_cancels_quietly():
-    rec = Recorder()
+    rec = ClosingRecorder()
     session = Session(files=scene_files(), listener=rec)
     session.request_cell(PAPER).result(timeout=30)
+    rec.session = session
     slow = PlanSettings(
         planner="ga-paper", seed=0, population=2000, generations=10_000, mutation_rate=0.15, crossover_rate=1.0
     )
-    future = session.request_plan(PAPER, slow)
-    deadline = time.monotonic() + 10
-    while not any(n == "show_status" and a[0].startswith("planning") for n, a, _ in rec.calls):
-        assert time.monotonic() < deadline
-        time.sleep(0.01)
-    n_calls = len(rec.calls)
-    session.close()
-    future.result(timeout=20)  # returns (cancelled at the next progress report), never raises
-    assert len(rec.calls) == n_calls  # nothing is told to a closed page
+    session.request_plan(PAPER, slow).result(timeout=20)  # cancelled at the first progress report, never raises
+    assert rec.calls_at_close is not None
+    assert len(rec.calls) == rec.calls_at_close  # nothing is told to a closed page
     assert session.outcome is None and not rec.outcome.is_set()
 
 
+class CancellingRecorder(Recorder):
+    """Presses Cancel as soon as planning starts: the planner's first progress report then stops it,
+    however fast the planner runs."""
+
+    session: Session | None = None
+
+    def show_status(self, text, fraction):
+        super().show_status(text, fraction)
+        if text.startswith("planning with") and self.session is not None:
+            self.session.cancel()
+
+
 def test_cancel_stops_a_plan_and_the_session_keeps_working():
-    rec = Recorder()
+    rec = CancellingRecorder()
     session = Session(files=scene_files(), listener=rec)
+    rec.session = session
     session.request_cell(PAPER).result(timeout=30)
     slow = PlanSettings(
-        planner="ga", seed=0, population=2000, generations=10_000, mutation_rate=0.4, crossover_rate=0.9
+        planner="ga-paper", seed=0, population=200, generations=10_000, mutation_rate=0.4, crossover_rate=0.9
     )
-    future = session.request_plan(PAPER, slow)
-    time.sleep(0.3)
-    session.cancel()
-    future.result(timeout=20)
+    session.request_plan(PAPER, slow).result(timeout=30)
     assert ("show_status", ("cancelled", None)) in [(n, a) for n, a, _ in rec.calls]
+    assert session.outcome is None  # the cancelled plan left nothing behind
+    rec.session = None
     session.request_plan(PAPER, GA).result(timeout=30)
     assert session.outcome is not None and session.outcome.result.planner == "ga"
     session.close()

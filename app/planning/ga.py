@@ -19,7 +19,9 @@ from app.planning.heuristics import greedy, sequential, spt
 from app.planning.operators import insert_mutation, neighbourhood_maps, order_crossover, swap_mutation
 from app.problem import Problem
 
-TIE_BREAK = 1e-4  # fitness = value - TIE_BREAK * end time (s); far below one point of value
+# Values are compared on a grid of total / VALUE_LEVELS (whatever the scene's scale of values), and
+# among plans of equal value the one that frees the arm earliest is fitter.
+VALUE_LEVELS = 1e9
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -39,17 +41,26 @@ class GAOptions(GAParams):
         check_int("kicks", self.kicks, 0, 1000)
 
 
-def _fitness(problem: Problem, pop: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    value, end = problem.evaluate_with_end_time(pop)
-    return value - TIE_BREAK * end, value
+class _Fitness:
+    """Lexicographic (value, then earliest end) folded into one float: a whole-number value level minus
+    a tie-break below one half, so no difference in end time can outweigh any difference in value."""
+
+    def __init__(self, problem: Problem) -> None:
+        self.problem = problem
+        self.per_level = VALUE_LEVELS / max(float(problem.values.sum()), 1e-300)
+        self.end_scale = 2.0 * (float(problem.finish[np.isfinite(problem.finish)].max(initial=0.0)) + 1.0)
+
+    def __call__(self, pop: np.ndarray) -> np.ndarray:
+        value, end = self.problem.evaluate_with_end_time(pop)
+        return np.round(value * self.per_level) - end / self.end_scale
 
 
-def _climb(problem: Problem, perm: np.ndarray, fit: float) -> tuple[np.ndarray, float]:
+def _climb(fitness: _Fitness, perm: np.ndarray, fit: float) -> tuple[np.ndarray, float]:
     """Best-improvement hill climbing over all insert moves and swaps, each round one batch."""
     maps = neighbourhood_maps(len(perm))
     while True:
         neigh = perm[maps]
-        f, _ = _fitness(problem, neigh)
+        f = fitness(neigh)
         k = int(np.argmax(f))
         if f[k] <= fit + 1e-12:
             return perm, fit
@@ -62,27 +73,31 @@ def ga(problem: Problem, options: GAOptions, progress: Progress | None = None) -
     n, P = problem.n_cubes, options.population
     if n == 1:
         return [0], [float(problem.evaluate(np.zeros((1, 1), dtype=int))[0])]
+    fitness = _Fitness(problem)
     seeds = [complete(problem, rule(problem)) for rule in (sequential, greedy, spt)]
     pop = np.array((seeds + [rng.permutation(n) for _ in range(P)])[:P])
-    fit, val = _fitness(problem, pop)
+    fit = fitness(pop)
     b = int(np.argmax(fit))
     best, best_fit = pop[b].copy(), float(fit[b])
     if options.local_search:
-        best, best_fit = _climb(problem, best, best_fit)
+        best, best_fit = _climb(fitness, best, best_fit)
+    if progress is not None:
+        progress(0.0, float(problem.evaluate(best[None, :])[0]))
     history: list[float] = []
     stall = 0
     for g in range(options.generations):
-        # Binary tournaments, then OX and one mutation per child.
-        duel = rng.integers(P, size=(P, 2))
+        # Binary tournaments, then OX and one mutation per child. The population may hold fewer than P
+        # distinct plans (a scene of a few cubes has only so many); P children are bred all the same.
+        duel = rng.integers(len(pop), size=(P, 2))
         parents = np.where(fit[duel[:, 0]] >= fit[duel[:, 1]], duel[:, 0], duel[:, 1])
-        children = np.empty_like(pop)
+        children = np.empty((P, n), dtype=pop.dtype)
         for c in range(P):
             a, b2 = pop[parents[c]], pop[parents[(c + 1) % P]]
             child = order_crossover(a, b2, rng) if rng.random() < options.crossover_rate else a.copy()
             if rng.random() < options.mutation_rate:
                 child = insert_mutation(child, rng) if rng.random() < 0.5 else swap_mutation(child, rng)
             children[c] = child
-        child_fit, _ = _fitness(problem, children)
+        child_fit = fitness(children)
         # (mu + lambda) survival of distinct plans, the best plan always among them.
         merged = np.vstack([pop, children, best[None, :]])
         merged_fit = np.concatenate([fit, child_fit, [best_fit]])
@@ -93,14 +108,14 @@ def ga(problem: Problem, options: GAOptions, progress: Progress | None = None) -
         if improved:
             best, best_fit = pop[0].copy(), float(fit[0])
             if options.local_search:
-                best, best_fit = _climb(problem, best, best_fit)
+                best, best_fit = _climb(fitness, best, best_fit)
         if options.local_search:
             # Iterated local search: the optimum is often two or three moves from a local one.
             for _ in range(options.kicks):
                 kicked = best
                 for _ in range(2):
                     kicked = insert_mutation(kicked, rng) if rng.random() < 0.5 else swap_mutation(kicked, rng)
-                kicked, kicked_fit = _climb(problem, kicked, float(_fitness(problem, kicked[None, :])[0][0]))
+                kicked, kicked_fit = _climb(fitness, kicked, float(fitness(kicked[None, :])[0]))
                 if kicked_fit > best_fit + 1e-12:
                     improved = True
                 if kicked_fit >= best_fit - 1e-12:

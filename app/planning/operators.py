@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from functools import cache
+from functools import lru_cache
 
 import numpy as np
 
@@ -65,7 +65,7 @@ def swap_mutation(perm: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     return out
 
 
-@cache
+@lru_cache(maxsize=8)  # (M, n) grows as n^3: keep only a few cube counts
 def neighbourhood_maps(n: int) -> np.ndarray:
     """(M, n) index maps of every insert move and swap of an n-permutation: `perm[maps]` lists its neighbours."""
     base = np.arange(n)

@@ -60,6 +60,7 @@ class GAParams:
         check_int("patience", self.patience, 1, 1_000_000)
         check_rate("mutation_rate", self.mutation_rate)
         check_rate("crossover_rate", self.crossover_rate)
+        check_int("seed", self.seed, 0, 2**63 - 1)
 
     def params(self) -> dict[str, Any]:
         """The settings without the seed, as plain values."""

@@ -23,7 +23,8 @@ MAX_CUBES = 62  # states are int64 bit masks
 class ExactOptions:
     """Limit on the DP's size, so that it refuses clearly instead of running for minutes."""
 
-    max_states: int = 100_000  # live states in one layer: beyond it a solve would take over ~2 s here
+    max_states: int = 100_000  # live states in one layer
+    max_expansions: int = 6_000_000  # (state, cube) pairs tried in all: about 2 s of work on this machine
 
 
 def solve_exact(
@@ -32,6 +33,7 @@ def solve_exact(
     """Cube indices of an optimal plan (most value; of those, the earliest finish)."""
     opts = options or ExactOptions()
     check_int("max_states", opts.max_states, 1, 10**8)
+    check_int("max_expansions", opts.max_expansions, 1, 10**10)
     N = problem.n_cubes
     if N > MAX_CUBES:
         raise PlannerError(f"exact: {N} cubes is more than the {MAX_CUBES} it can represent")
@@ -46,9 +48,16 @@ def solve_exact(
     value = np.zeros(1)
     layers: list[tuple[np.ndarray, np.ndarray]] = []  # per layer: (parent index, cube added)
     best = (0.0, 0.0, -1, -1)  # value, -time, layer, index
+    expansions = 0
     for depth in range(N):
         # Expand every state by every cube it has not sorted yet.
         s_idx, j = np.nonzero((mask[:, None] & bit[None, :]) == 0)
+        expansions += len(s_idx)
+        if expansions > opts.max_expansions:
+            raise PlannerError(
+                f"exact: {N} cubes need more than {opts.max_expansions:,} expansions (at pick {depth + 1}); "
+                "this scene is too large to solve exactly in about 2 s"
+            )
         finish, _ = problem.earliest_finish(src[s_idx], j, t[s_idx])
         ok = np.isfinite(finish)
         s_idx, j, finish = s_idx[ok], j[ok], finish[ok]

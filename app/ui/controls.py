@@ -16,7 +16,7 @@ RANDOM_SCENE = "random"
 # Ranges the page accepts. The library accepts more (population up to 100 000), but a plan the page
 # starts should finish in seconds; the command line is the place for very long runs.
 SEED_RANGE = (0, 2**31 - 1)
-CUBES_RANGE = (1, 200)
+CUBES_RANGE = (1, 60)  # beyond, a plan takes seconds and the exact optimum is out of reach
 SPEED_RANGE = (0.001, 0.5)  # m/s
 POPULATION_RANGE = (2, 5000)
 GENERATIONS_RANGE = (1, 10_000)

@@ -112,7 +112,8 @@ def plan_outcome(cell: Cell, plan: PlanSettings, status: StatusCallback | None =
     exact_note = ""
     if exact is None:
         try:
-            exact = run_planner(problem, "exact")
+            # Cancel-aware too: the status callback raises Cancelled once the tab is gone.
+            exact = run_planner(problem, "exact", progress=lambda f, _best: say("exact optimum", 0.75 + 0.05 * f))
         except PlannerError as exc:
             exact_note = str(exc)
     say("simulating the cycle", 0.8)

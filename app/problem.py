@@ -23,6 +23,7 @@ HOME = 0  # source index of the home pose; bin b is source b + 1
 # Belt tracking near the edge of the workspace can need fast joint motion for a slow tool: a pick
 # counts as feasible only if its estimated tracking joint rates stay below this share of the limits.
 TRACKING_LIMIT_SHARE = 0.8
+MAX_GRID_CELLS = 1_000_000  # cubes x contact-time steps: bounds the tables' memory (~200 MB)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -120,7 +121,15 @@ class Problem:
         self.cube_bin = np.array([scene.bin_index(c.material) for c in scene.cubes], dtype=int)
 
         leave = np.array([scene.leave_time(i) for i in range(self.n_cubes)])
-        self.K = int(math.floor(leave.max() / dt + 1e-9)) + 1
+        # The grid runs past the last cube's leave time by a lift and one step, so a contact just before
+        # a cube leaves still has its lift-end pose and the neighbour its rate estimate needs.
+        self.K = int(math.floor(leave.max() / dt + 1e-9)) + 1 + self.n_lift + 1
+        if self.K * self.n_cubes > MAX_GRID_CELLS:
+            raise SceneError(
+                f"{scene.source}: conveyor.speed: at {scene.conveyor.speed:g} m/s the cubes take "
+                f"{leave.max():.0f} s to leave the belt; {self.n_cubes} cubes x {self.K} steps of {dt} s is more "
+                f"than the {MAX_GRID_CELLS:,} the planner tables allow (a faster belt or fewer cubes)"
+            )
         self.t_grid = np.arange(self.K) * dt
         self._build_bins()
         self._build_paths(leave)
@@ -154,8 +163,7 @@ class Problem:
         self.k_leave = np.floor(leave / dt + 1e-9).astype(int)  # last grid index with the cube on the belt
         base_xy = self.scene.robot.base_xyz[:2]
         for i in range(N):
-            n_on = self.k_leave[i] + 1 + self.n_lift  # a lift may end a little past the belt's end
-            n_on = min(n_on, K)
+            n_on = min(self.k_leave[i] + self.n_lift + 2, K)  # a lift may end past the belt's end
             top = self.p_world_top(i, self.t_grid[:n_on])
             k_near = int(np.argmin(np.linalg.norm(top[: self.k_leave[i] + 1, :2] - base_xy, axis=1)))
             self.q_contact[i, :n_on], _, _ = reach_interval(self.kin, top, k_near)
@@ -214,7 +222,8 @@ class Problem:
         finish = self.t_release + self.robot.release_dwell_s
         depart = t[None] - self.n_desc * self.dt - self.approach_time
         self.finish = np.where(self.valid, finish, np.inf)
-        self.depart = np.where(self.valid[None], depart, -1.0)  # -1 < any free time: never feasible
+        # -1 < any free time: never feasible (a negative departure is no better, so clamp to it).
+        self.depart = np.where(self.valid[None], np.maximum(depart, -1.0), -1.0)
 
         # Earliest finish given "free at t": min finish over picks with depart >= t. Sort each (source,
         # cube) row by depart; a suffix minimum over that order answers every query by one binary search.
@@ -230,7 +239,8 @@ class Problem:
         # Flat copies: one binary search over all rows at once, then 1-D takes (cheaper than 3-D indexing).
         self._suffix_finish = suf.ravel()
         self._suffix_k = suf_k.ravel()
-        self._row_offset = float(self.t_grid[-1] + 10.0)
+        self._last_t = float(self.t_grid[-1])
+        self._row_offset = self._last_t + 10.0  # rows' keys lie in [-1, last_t] + row * offset
         rows = np.arange(S * N, dtype=float).reshape(S, N, 1)
         self._keys = (self._depart_sorted + rows * self._row_offset).ravel()
         self._dest = self.cube_bin + 1
@@ -249,6 +259,8 @@ class Problem:
 
     def _flat_index(self, source: np.ndarray, cube: np.ndarray, t_free: np.ndarray) -> np.ndarray:
         row = source * self.n_cubes + cube
+        # Past every departure is infeasible; clipping keeps a very late time inside its own row.
+        t_free = np.minimum(t_free, self._last_t + 1.0)
         pos = np.searchsorted(self._keys, row * self._row_offset + t_free, side="left")
         return pos + row  # row * (K + 1) + (pos - row * K)
 
@@ -284,7 +296,7 @@ class Problem:
             )
             value += self.values[i]
             t_free, source = float(finish), int(self.cube_bin[i]) + 1
-        return Decoded(picks=tuple(picks), skipped=tuple(skipped), value=value)
+        return Decoded(picks=tuple(picks), skipped=tuple(skipped), value=float(value))
 
     def evaluate(self, orders: np.ndarray) -> np.ndarray:
         """Values (P,) of a population of plans (P, L) of cube indices, -1 padded; all at once.

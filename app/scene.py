@@ -219,13 +219,10 @@ def scene_from_dict(data: Any, *, source: str = "<scene>") -> Scene:
         if bd["material"] in seen_bins:
             raise SceneError(f"{where}: bins[{b}].material: a second bin for {bd['material']!r}")
         seen_bins.add(bd["material"])
-        bins.append(
-            Bin(
-                material=bd["material"],
-                center_xyz=np.asarray(bd["center_xyz"], float),
-                size_xyz=np.asarray(bd["size_xyz"], float),
-            )
-        )
+        bn = Bin(material=bd["material"], center_xyz=np.asarray(bd["center_xyz"], float),
+                 size_xyz=np.asarray(bd["size_xyz"], float))  # fmt: skip
+        _check_clear_of_belt(bn, conveyor, f"{where}: bins[{b}]")
+        bins.append(bn)
 
     cubes: list[Cube] = []
     seen_ids: set[str] = set()
@@ -240,6 +237,11 @@ def scene_from_dict(data: Any, *, source: str = "<scene>") -> Scene:
             raise SceneError(f"{where}: {field}.material: no bin for material {cd['material']!r}")
         cube = Cube(id=cd["id"], material=cd["material"], xyz=np.asarray(cd["xyz"], float), size=float(cd["size"]))
         _check_on_belt(cube, conveyor, f"{where}: {field}.xyz")
+        for other in cubes:
+            gap = (cube.size + other.size) / 2 - 1e-9
+            d = cube.xyz - other.xyz
+            if abs(float(d @ conveyor.direction)) < gap and abs(float(d @ conveyor.lateral)) < gap:
+                raise SceneError(f"{where}: {field}.xyz: cube {cube.id!r} overlaps cube {other.id!r}")
         cubes.append(cube)
 
     return Scene(
@@ -263,6 +265,16 @@ def _check_finite(node: Any, source: str, field: str) -> None:
             _check_finite(v, source, f"{field}[{i}]")
     elif isinstance(node, float) and not math.isfinite(node):
         raise SceneError(f"{source}: {field}: must be a finite number")
+
+
+def _check_clear_of_belt(bn: Bin, conveyor: Conveyor, where: str) -> None:
+    """A bin may not stand on or over the belt: its footprint, seen in the belt's frame, must miss it."""
+    corners = bn.center_xyz + np.array([[sx, sy, 0.0] for sx in (-1, 1) for sy in (-1, 1)]) * bn.size_xyz / 2
+    along, across = conveyor.along(corners), conveyor.across(corners)
+    overlaps = along.max() > 0 and along.min() < conveyor.length
+    overlaps &= across.max() > -conveyor.width / 2 and across.min() < conveyor.width / 2
+    if overlaps and bn.center_xyz[2] + bn.size_xyz[2] / 2 > conveyor.top_z - 0.5:
+        raise SceneError(f"{where}.center_xyz: the {bn.material} bin overlaps the belt")
 
 
 def _check_on_belt(cube: Cube, conveyor: Conveyor, where: str) -> None:
@@ -299,6 +311,8 @@ def random_scene_dict(
     and which ends where the nine-cube stretch ends; for more cubes the belt is lengthened upstream.
     So the arm can sort about half of them, whatever their number. Same seed, same scene.
     """
+    if seed < 0:
+        raise SceneError(f"--seed must be 0 or more, got {seed}")
     if n_cubes < 1:
         raise SceneError(f"--cubes must be at least 1, got {n_cubes}")
     if n_cubes > 200:

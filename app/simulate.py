@@ -13,6 +13,7 @@ import numpy as np
 
 from app.errors import UnreachableError
 from app.problem import HOME, Decoded, Pick, Problem
+from app.scene import Scene
 from app.timing import sample_movej, smoothstep, tracking_ramp_in, tracking_ramp_out
 
 TRAJECTORY_DT = 0.01  # s
@@ -177,8 +178,13 @@ def sample(problem: Problem, motions: list[Motion], dt: float = TRAJECTORY_DT) -
     return t, q
 
 
-def simulate(problem: Problem, order: list[int] | list[str], dt: float = TRAJECTORY_DT) -> Simulation:
-    """Decode `order` (cube indices or ids) against the tables and simulate the resulting cycle."""
+def simulate(problem: Problem | Scene, order: list[int] | list[str], dt: float = TRAJECTORY_DT) -> Simulation:
+    """Decode `order` (cube indices or ids) against the tables and simulate the resulting cycle.
+
+    Given a Scene, its problem tables are built first (about 0.2 s); pass a Problem to reuse them.
+    """
+    if isinstance(problem, Scene):
+        problem = Problem(problem)
     idx = [problem.scene.cube_index(c) if isinstance(c, str) else int(c) for c in order]
     decoded = problem.decode(idx)
     motions, events = _timeline(problem, decoded)

@@ -1,14 +1,16 @@
 """Independent check of a robot program: replays its trajectory with yourdfpy FK against the moving cubes.
 
 Nothing here imports the planner, the problem tables, the simulator or placo: the program file, the
-scene it carries and the URDF it names are the whole input. Each failed check is one line of text.
+scene it carries and the robot model it names (robots/<model>/robot.json and its URDF) are the whole
+input. The program's URDF must be that model's: limits are always checked against the model itself.
+Each failed check is one line of text.
 """
 
 from __future__ import annotations
 
 import json
 import math
-from functools import cache
+import re
 from pathlib import Path
 from typing import Any
 
@@ -16,22 +18,58 @@ import numpy as np
 import yourdfpy
 
 from app.errors import SceneError, SortCellError
-from app.paths import REPO_ROOT
+from app.paths import REPO_ROOT, ROBOTS_DIR
 from app.program import ProgramError, load_program
 from app.scene import Scene, scene_from_dict
 
 GRIP_TOL = 2e-3  # m: tool origin to the centre of the cube's top face at a grip and while tracking
+TOOL_DOWN_TOL = math.radians(1.0)  # rad: tool frame's z axis to world -z at a grip and while tracking
 TIME_TOL = 1e-6  # s: instruction and event times
 Q_TOL = 1e-6  # rad or m: instruction targets against the trajectory
 XYZ_TOL = 1e-6  # m: an instruction's xyz against FK of its q
 LIMIT_REL_TOL = 1e-6  # share of a limit that finite differences may exceed it by (float noise)
 LIMIT_ABS_TOL = 1e-9  # rad, rad/s, rad/s^2 (or m ...): absolute slack on the same
 EXIT_VALID, EXIT_INVALID, EXIT_MALFORMED = 0, 1, 2
+MODEL_NAME = re.compile(r"[A-Za-z0-9_-]+")  # robot.model: a plain folder name of ROBOTS_DIR
 
 
-@cache
-def _load_urdf(path: str) -> yourdfpy.URDF:
-    return yourdfpy.URDF.load(path, load_meshes=False, build_collision_scene_graph=False)
+def _shown(path: Path) -> str:
+    """`path` relative to the repository root when it lies inside it."""
+    try:
+        return path.relative_to(REPO_ROOT).as_posix()
+    except ValueError:
+        return str(path)
+
+
+def _load_model(rob: dict[str, Any], source: str) -> tuple[dict[str, Any], Path]:
+    """robots/<model>/robot.json of the program's robot.model and the path of its URDF.
+
+    The program's robot.urdf must resolve to exactly that URDF: a program cannot bring its own robot.
+    Loaded afresh on every call (no shared state between concurrent verifications, never stale).
+    """
+    model = rob["model"]
+    if not isinstance(model, str) or not MODEL_NAME.fullmatch(model):
+        raise ProgramError(f"{source}: robot.model: {model!r} is not a robot folder name (letters, digits, _, -)")
+    spec_path = ROBOTS_DIR / model / "robot.json"
+    if not spec_path.is_file():
+        raise ProgramError(f"{source}: robot.model: unknown robot {model!r} (no {_shown(spec_path)})")
+    try:
+        spec = json.loads(spec_path.read_text())
+    except (OSError, ValueError) as exc:
+        raise ProgramError(f"{source}: robot.model: cannot read {_shown(spec_path)}: {exc}") from None
+    urdf_name = spec.get("urdf", "robot.urdf") if isinstance(spec, dict) else None
+    if not isinstance(urdf_name, str) or not urdf_name:
+        raise ProgramError(f"{source}: robot.model: {_shown(spec_path)} is not a robot description with a urdf")
+    try:
+        expected = (ROBOTS_DIR / model / urdf_name).resolve()
+        given = (REPO_ROOT / rob["urdf"]).resolve()
+    except (OSError, ValueError) as exc:  # e.g. a NUL byte in the path
+        raise ProgramError(f"{source}: robot.urdf: {rob['urdf']!r} is not a usable path: {exc}") from None
+    if given != expected:
+        raise ProgramError(
+            f"{source}: robot.urdf: {rob['urdf']!r} is not the URDF of robot model {model!r} ({_shown(expected)})"
+        )
+    return spec, expected
 
 
 class _Replay:
@@ -39,9 +77,9 @@ class _Replay:
 
     def __init__(self, data: dict[str, Any], scene: Scene, source: str) -> None:
         rob = data["robot"]
-        urdf_path = REPO_ROOT / rob["urdf"]
+        self.spec, urdf_path = _load_model(rob, source)
         try:
-            self.urdf = _load_urdf(str(urdf_path))
+            self.urdf = yourdfpy.URDF.load(str(urdf_path), load_meshes=False, build_collision_scene_graph=False)
         except Exception as exc:  # yourdfpy raises many kinds; all mean "unusable URDF"
             raise ProgramError(f"{source}: robot.urdf: cannot load {rob['urdf']}: {exc}") from None
         if list(self.urdf.actuated_joint_names) != list(rob["joint_names"]):
@@ -54,6 +92,16 @@ class _Replay:
             if link not in self.urdf.link_map:
                 raise ProgramError(f"{source}: robot.{key}: {link!r} is not a link of {rob['urdf']}")
         self.tool_frame = rob["tool_frame"]
+        acc = self.spec.get("acceleration_limits")
+        ok = isinstance(acc, list) and len(acc) == len(rob["joint_names"])
+        if not ok or not all(
+            isinstance(a, int | float) and not isinstance(a, bool) and math.isfinite(a) and a > 0 for a in acc
+        ):
+            raise ProgramError(
+                f"{source}: robot.model: acceleration_limits of {rob['model']!r} in its robot.json must be "
+                f"{len(rob['joint_names'])} positive numbers"
+            )
+        self.acc_model = np.asarray(acc, dtype=float)
         c, s = math.cos(rob["base_yaw"]), math.sin(rob["base_yaw"])
         self.T_world_base = np.eye(4)
         self.T_world_base[:3, :3] = [[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]
@@ -66,19 +114,29 @@ class _Replay:
         self.t = np.asarray(data["trajectory"]["t"], dtype=float)
         self.q = np.asarray(data["trajectory"]["q"], dtype=float)
         self.v_max = np.asarray(rob["limits"]["velocity"], dtype=float)
-        self._fk: dict[int, np.ndarray] = {}
+        self._pose: dict[int, np.ndarray] = {}
+
+    def pose(self, q: np.ndarray) -> np.ndarray:
+        """(4, 4) world pose of the tool frame (m) for joints q (n_joints,)."""
+        self.urdf.update_cfg(np.asarray(q, dtype=float))
+        return self.T_world_base @ self.urdf.get_transform(self.tool_frame, self.base_link)
 
     def fk(self, q: np.ndarray) -> np.ndarray:
         """(3,) m world position of the tool frame for joints q (n_joints,)."""
-        self.urdf.update_cfg(np.asarray(q, dtype=float))
-        T = self.T_world_base @ self.urdf.get_transform(self.tool_frame, self.base_link)
-        return T[:3, 3]
+        return self.pose(q)[:3, 3]
+
+    def _pose_at(self, n: int) -> np.ndarray:
+        if n not in self._pose:
+            self._pose[n] = self.pose(self.q[n])
+        return self._pose[n]
 
     def tool(self, n: int) -> np.ndarray:
         """(3,) m world tool position at trajectory sample n (cached)."""
-        if n not in self._fk:
-            self._fk[n] = self.fk(self.q[n])
-        return self._fk[n]
+        return self._pose_at(n)[:3, 3]
+
+    def tilt(self, n: int) -> float:
+        """rad between the tool frame's z axis and world -z (straight down) at trajectory sample n."""
+        return math.acos(min(1.0, max(-1.0, -float(self._pose_at(n)[2, 2]))))
 
     def index_at(self, t: float) -> int:
         """The first sample at or after time t (s), or the last sample when t is past the end."""
@@ -114,19 +172,19 @@ def _check_robot(data: dict[str, Any], rp: _Replay) -> list[str]:
         v = rob["limits"]["velocity"][j]
         if lim is not None and lim.velocity and v > lim.velocity + LIMIT_ABS_TOL:
             lines.append(f"robot: limits.velocity of joint {name} ({v:g}) is above the URDF's ({lim.velocity:g})")
-    spec_path = (REPO_ROOT / rob["urdf"]).parent / "robot.json"
-    if spec_path.is_file():  # acceleration limits are not URDF data: they live beside it
-        try:
-            acc = json.loads(spec_path.read_text()).get("acceleration_limits")
-        except (OSError, ValueError):
-            acc = None
-        if isinstance(acc, list) and len(acc) == len(rp.names):
-            for name, a, a_model in zip(rp.names, rob["limits"]["acceleration"], acc, strict=True):
-                if a > a_model + LIMIT_ABS_TOL:
-                    lines.append(
-                        f"robot: limits.acceleration of joint {name} ({a:g}) is above the model's ({a_model:g})"
-                    )
+    # acceleration limits are not URDF data: they come from the model's robot.json
+    for name, a, a_model in zip(rp.names, rob["limits"]["acceleration"], rp.acc_model, strict=True):
+        if a > a_model + LIMIT_ABS_TOL:
+            lines.append(f"robot: limits.acceleration of joint {name} ({a:g}) is above the model's ({a_model:g})")
+    for key, given, model_value in (
+        ("tool_frame", rp.tool_frame, rp.spec.get("tool_frame", "tool")),
+        ("base_link", rp.base_link, rp.spec.get("base_link", "base_link")),
+    ):
+        if given != model_value:
+            lines.append(f"robot: {key} {given!r} is not the {rob['model']} model's ({model_value!r})")
     placement = rp.scene.robot
+    if rob["model"] != placement.model:
+        lines.append(f"robot: model {rob['model']!r} is not the scene's robot.model ({placement.model!r})")
     if np.linalg.norm(np.asarray(rob["base_xyz"]) - placement.base_xyz) > XYZ_TOL or (
         abs(rob["base_yaw"] - placement.base_yaw) > Q_TOL
     ):
@@ -212,6 +270,13 @@ def _check_instruction(k: int, ins: dict[str, Any], rp: _Replay) -> list[str]:
         holds = ins["type"] in ("Wait", "Release")
         if holds and len(idx) and np.max(np.abs(rp.q[idx] - q_ins)) > Q_TOL:
             lines.append(f"timing: {name} from t={t0:.3f} s: the arm does not hold still at its q")
+    if ins["type"] == "Track" and len(idx):
+        tilt, n = max((rp.tilt(int(n)), int(n)) for n in idx)
+        if tilt > TOOL_DOWN_TOL:
+            lines.append(
+                f"track: {name}: at t={rp.t[n]:.2f} s the tool's z axis is {math.degrees(tilt):.2f} deg from "
+                f"straight down (max {math.degrees(TOOL_DOWN_TOL):g} deg)"
+            )
     if ins["type"] == "Track" and ins.get("cube") in _ids(rp.scene) and len(idx):
         i = rp.scene.cube_index(ins["cube"])
         worst = max((float(np.linalg.norm(rp.tool(n) - rp.cube_top(i, rp.t[n]))), int(n)) for n in idx)
@@ -301,6 +366,13 @@ def _check_events(data: dict[str, Any], rp: _Replay) -> tuple[list[str], list[in
                         f"(max {GRIP_TOL * 1e3:g} mm)"
                     )
                     ok = False
+                tilt = rp.tilt(n)
+                if tilt > TOOL_DOWN_TOL:
+                    lines.append(
+                        f"{where}: the tool's z axis is {math.degrees(tilt):.2f} deg from straight down "
+                        f"(max {math.degrees(TOOL_DOWN_TOL):g} deg)"
+                    )
+                    ok = False
             gripped.add(i)
             carrying, carried_ok = i, ok
         else:
@@ -364,7 +436,8 @@ def verify_program(data: dict[str, Any], *, source: str = "<program>") -> list[s
     """Replay a program (a dict that passed `app.program.validate_program`); one line per failed check.
 
     An empty list means the program is valid. Raises ProgramError when the program cannot be replayed
-    at all: its scene is invalid, or its URDF is missing or does not match its joints.
+    at all: its scene is invalid, its robot.model is not a robot of robots/ (or its robot.json is
+    unreadable), its robot.urdf is not that model's URDF, or the URDF does not match its joints.
     """
     try:
         scene = scene_from_dict(data["scene"], source=f"{source}: scene")

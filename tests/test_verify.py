@@ -2,6 +2,9 @@
 
 import copy
 import json
+import math
+import os
+import shutil
 import subprocess
 import sys
 
@@ -9,9 +12,10 @@ import jsonschema
 import numpy as np
 import pytest
 
+from app.paths import REPO_ROOT, ROBOTS_DIR
 from app.program import SCHEMA_PATH, compile_program, write_program_json
 from app.simulate import simulate
-from app.verify import EXIT_INVALID, EXIT_MALFORMED, EXIT_VALID, verify_file, verify_program
+from app.verify import EXIT_INVALID, EXIT_MALFORMED, EXIT_VALID, TOOL_DOWN_TOL, verify_file, verify_program
 from tests.conftest import ROBOTS, paper_problem, random_problem
 from tests.golden.regenerate import PLANNER, arrival_order
 
@@ -60,7 +64,8 @@ PLANNER_SCENES = [("arm4", 9, 4), ("arm4", 20, 1), ("scara4", 9, 4), ("scara4", 
     "robot, n_cubes, seed", PLANNER_SCENES, ids=[f"{r}-{n}cubes-seed{s}" for r, n, s in PLANNER_SCENES]
 )
 def test_every_planner_exports_programs_that_verify(robot, n_cubes, seed, schema_validator):
-    planning = pytest.importorskip("app.planning")
+    from app import planning
+
     problem = _problem(robot, n_cubes, seed)
     for name in planning.PLANNER_NAMES:
         plan = planning.run_planner(problem, name, seed=seed)
@@ -179,6 +184,39 @@ def loosen_a_velocity_limit(data):
     data["robot"]["limits"]["velocity"][0] *= 2
 
 
+def loosen_an_acceleration_limit(data):
+    data["robot"]["limits"]["acceleration"][1] *= 2
+
+
+def scene_names_another_robot_model(data):
+    data["scene"]["robot"]["model"] = "scara4"  # same placement, but not the robot the program drives
+
+
+def use_another_link_as_the_tool(data):
+    data["robot"]["tool_frame"] = "wrist"
+
+
+# 1.2 deg of wrist pitch: past the 1 deg tool-down tolerance, but it moves the tool tip only ~1.6 mm
+# (the tip is 76 mm from the wrist axis), inside the 2 mm grip tolerance.
+TILT = math.radians(1.2)
+
+
+def _sample(data, t):
+    return int(np.searchsorted(np.asarray(data["trajectory"]["t"]), t - 1e-6))
+
+
+def tilt_the_tool_at_a_grip(data):
+    n = _sample(data, _events(data, "grip")[0]["t"])
+    data["trajectory"]["q"][n][data["robot"]["joint_names"].index("wrist_pitch")] += TILT
+
+
+def tilt_the_tool_while_tracking(data):
+    track = next(x for x in data["instructions"] if x["type"] == "Track")
+    j = data["robot"]["joint_names"].index("wrist_pitch")
+    for n in range(_sample(data, track["t"]) + 1, _sample(data, track["t"] + track["duration"])):
+        data["trajectory"]["q"][n][j] += TILT
+
+
 TAMPERS = {
     shift_grip_earlier: "mm from the centre of the cube's top face",
     shift_grip_later: "has no Grip instruction",
@@ -195,6 +233,11 @@ TAMPERS = {
     delay_an_instruction: "instructions[2] (MoveL) starts at",
     drift_during_a_release: "(Release) from t=3.809 s: the arm does not hold still",
     loosen_a_velocity_limit: "robot: limits.velocity of joint base_yaw",
+    loosen_an_acceleration_limit: "robot: limits.acceleration of joint shoulder",
+    scene_names_another_robot_model: "robot: model 'arm4' is not the scene's robot.model ('scara4')",
+    use_another_link_as_the_tool: "robot: tool_frame 'wrist' is not the arm4 model's ('tool')",
+    tilt_the_tool_at_a_grip: "the tool's z axis is 1.20 deg from straight down (max 1 deg)",
+    tilt_the_tool_while_tracking: "(Track): at t=",
 }
 
 
@@ -234,7 +277,7 @@ def test_verify_file_accepts_what_write_program_json_wrote(tmp_path):
         (lambda d: d.pop("events"), "'events' is a required property"),
         (lambda d: d["trajectory"]["q"].pop(), "trajectory.q"),
         (lambda d: d["scene"]["cubes"][0].update(material="glass"), "scene: cubes[0].material"),
-        (lambda d: d["robot"].update(urdf="robots/ur5/robot.urdf"), "robot.urdf: cannot load"),
+        (lambda d: d["robot"].update(urdf="robots/ur5/robot.urdf"), "robot.urdf: 'robots/ur5/robot.urdf' is not"),
         (lambda d: d["robot"]["joint_names"].reverse(), "robot.joint_names"),
         (lambda d: d["robot"].update(tool_frame="flange"), "robot.tool_frame"),
     ],
@@ -256,3 +299,133 @@ def test_verify_file_exits_2_on_an_unreadable_or_broken_file(tmp_path, text):
     for target in (path, tmp_path / "missing.json", tmp_path):
         code, lines = verify_file(target)
         assert code == EXIT_MALFORMED and len(lines) == 1 and str(target) in lines[0]
+
+
+# ------------------------------------------------------------------------------------- the tool points down
+def test_a_tilted_tool_gives_one_line_per_grip_and_at_most_one_per_track(paper_program):
+    data = copy.deepcopy(paper_program)
+    j = data["robot"]["joint_names"].index("wrist_pitch")
+    grips = _events(data, "grip")
+    for e in grips:
+        data["trajectory"]["q"][_sample(data, e["t"])][j] += TILT
+    tilt_the_tool_while_tracking(data)
+    lines = verify_program(data)
+    grip_lines = [x for x in lines if x.startswith("grip: ") and "z axis" in x]
+    assert len(grip_lines) == len(grips), lines
+    n_tracks = sum(x["type"] == "Track" for x in data["instructions"])
+    track_lines = [x for x in lines if x.startswith("track: ") and "z axis" in x]
+    assert 1 <= len(track_lines) <= n_tracks and len({x.split(":")[1] for x in track_lines}) == len(track_lines)
+    assert not any("mm from" in x for x in lines), lines  # only the tilt gives these grips away
+    assert f"(max {math.degrees(TOOL_DOWN_TOL):g} deg)" in grip_lines[0]
+    assert verify_program(data) == lines  # replaying twice gives the same answer
+
+
+# ------------------------------------------------------------------------------------ the robot model
+def _write(tmp_path, data, name="p.json"):
+    path = tmp_path / name
+    path.write_text(json.dumps(data))
+    return path
+
+
+def _assert_exit_2(path, needle):
+    code, lines = verify_file(path)
+    assert code == EXIT_MALFORMED, lines
+    assert len(lines) == 1 and lines[0].startswith(str(path)) and needle in lines[0], lines
+
+
+def _faster_copy(tmp_path):
+    """A copy of arm4's URDF, away from its robot.json, with 10x the velocity limits."""
+    text = (ROBOTS_DIR / "arm4" / "robot.urdf").read_text()
+    for v in ("2.0", "3.0"):
+        text = text.replace(f'velocity="{v}"', f'velocity="{float(v) * 10}"')
+    path = tmp_path / "fast" / "robot.urdf"
+    path.parent.mkdir()
+    path.write_text(text)
+    return path
+
+
+def _ten_times_faster(data):
+    lim = data["robot"]["limits"]
+    lim["velocity"] = [v * 10 for v in lim["velocity"]]
+    lim["acceleration"] = [a * 10 for a in lim["acceleration"]]
+
+
+@pytest.mark.parametrize("how", ["absolute-copy", "relative-copy", "dotdot-to-another-model"])
+def test_verify_exits_2_when_the_program_brings_its_own_urdf(paper_program, tmp_path, how):
+    data = copy.deepcopy(paper_program)
+    if how == "dotdot-to-another-model":
+        data["robot"]["urdf"] = "robots/arm4/../scara4/robot.urdf"
+    else:
+        copy_path = _faster_copy(tmp_path)
+        _ten_times_faster(data)  # within the copy's limits; no robot.json beside it for accelerations
+        data["robot"]["urdf"] = str(copy_path) if how == "absolute-copy" else os.path.relpath(copy_path, REPO_ROOT)
+    _assert_exit_2(_write(tmp_path, data), "robot.urdf: ")
+
+
+@pytest.mark.parametrize("urdf", ["robots/arm4/../arm4/robot.urdf", "./robots/arm4/robot.urdf", "absolute"])
+def test_verify_accepts_any_spelling_of_the_models_own_urdf(paper_program, urdf):
+    data = copy.deepcopy(paper_program)
+    data["robot"]["urdf"] = str(ROBOTS_DIR / "arm4" / "robot.urdf") if urdf == "absolute" else urdf
+    assert verify_program(data) == []
+
+
+@pytest.mark.parametrize("model", ["../robots/arm4", "arm4/", "./arm4", "arm 4", "arm4\n", "ur5", "scenes"])
+def test_verify_exits_2_on_a_robot_model_that_is_not_a_robot_folder(paper_program, tmp_path, model):
+    data = copy.deepcopy(paper_program)
+    data["robot"]["model"] = model
+    _assert_exit_2(_write(tmp_path, data), "robot.model: ")
+
+
+@pytest.fixture
+def own_robots(tmp_path, monkeypatch):
+    """A robots/ folder with a copy of arm4 that the verifier reads instead of the repository's."""
+    robots = tmp_path / "robots"
+    shutil.copytree(ROBOTS_DIR / "arm4", robots / "arm4")
+    monkeypatch.setattr("app.verify.ROBOTS_DIR", robots, raising=False)
+    return robots
+
+
+def _pointing_at(paper_program, robots):
+    data = copy.deepcopy(paper_program)
+    data["robot"]["urdf"] = str(robots / "arm4" / "robot.urdf")
+    return data
+
+
+@pytest.mark.parametrize(
+    "edit, needle",
+    [
+        (lambda d: (d / "robot.json").unlink(), "robot.model: unknown robot 'arm4'"),
+        (lambda d: (d / "robot.json").write_text("{not json"), "robot.model: cannot read"),
+        (lambda d: (d / "robot.json").write_text("[]"), "robot.model: "),
+        (lambda d: _edit_json(d / "robot.json", acceleration_limits=[8.0, 10.0]), "robot.model: acceleration"),
+        (lambda d: _edit_json(d / "robot.json", acceleration_limits=None), "robot.model: acceleration"),
+        (lambda d: (d / "robot.urdf").write_text("<robot"), "robot.urdf: cannot load"),
+    ],
+    ids=["no-robot-json", "broken-json", "not-an-object", "short-accelerations", "no-accelerations", "bad-urdf"],
+)
+def test_verify_exits_2_when_the_models_files_are_missing_or_unusable(
+    paper_program, tmp_path, own_robots, edit, needle
+):
+    data = _pointing_at(paper_program, own_robots)
+    edit(own_robots / "arm4")
+    _assert_exit_2(_write(tmp_path, data), needle)
+
+
+def _edit_json(path, **changes):
+    spec = json.loads(path.read_text())
+    for key, value in changes.items():
+        spec.pop(key) if value is None else spec.update({key: value})
+    path.write_text(json.dumps(spec))
+
+
+def test_verify_reads_the_models_limits_afresh_on_every_call(paper_program, own_robots):
+    data = _pointing_at(paper_program, own_robots)
+    assert verify_program(data) == []
+    urdf = own_robots / "arm4" / "robot.urdf"
+    urdf.write_text(urdf.read_text().replace('velocity="2.0"', 'velocity="1.0"', 1))  # base_yaw
+    _edit_json(own_robots / "arm4" / "robot.json", acceleration_limits=[8.0, 5.0, 10.0, 15.0])
+    lines = verify_program(data)
+    assert any(x.startswith("robot: limits.velocity of joint base_yaw (2) is above the URDF's (1)") for x in lines)
+    assert any(
+        x.startswith("robot: limits.acceleration of joint shoulder (10) is above the model's (5)") for x in lines
+    )

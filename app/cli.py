@@ -66,6 +66,24 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _seed(text: str) -> int:
+    """argparse type: a whole number, 0 or more."""
+    value = int(text)
+    if value < 0:
+        raise ValueError(text)
+    return value
+
+
+_seed.__name__ = "seed (a whole number, 0 or more)"  # what argparse names in its one-line error
+
+
+def _check_output_folders(*targets: str | None) -> None:
+    """Refuse before any work when an output file's folder does not exist."""
+    for target in targets:
+        if target and not Path(target).resolve().parent.is_dir():
+            raise FileNotFoundError(f"{target}: folder {Path(target).parent} does not exist")
+
+
 def _csv_list(text: str) -> list[str]:
     return [x.strip() for x in text.split(",") if x.strip()]
 
@@ -75,9 +93,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     from app.problem import Problem
     from app.report import plan_table
 
-    for target in (args.output, args.csv):  # refuse before any work, and before writing either file
-        if target and not Path(target).resolve().parent.is_dir():
-            raise FileNotFoundError(f"{target}: folder {Path(target).parent} does not exist")
+    _check_output_folders(args.output, args.csv)
     scene = _load(args.scene, args.robot)
     problem = Problem(scene)
     result = run_planner(
@@ -127,6 +143,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from app.report import choices_table, comparison_dict, plot_comparison, summary_table
     from app.scene import load_scene, random_scene_dict, scene_from_dict
 
+    _check_output_folders(args.plot, args.json)
     planners = _csv_list(args.planners) if args.planners else list(PLANNER_NAMES)
     for p in planners:
         if p not in PLANNER_NAMES:
@@ -168,6 +185,15 @@ def cmd_serve(args: argparse.Namespace) -> int:
 
     if not 0 <= args.port <= 65535:
         raise SortCellError(f"--port must be from 0 to 65535, got {args.port}")
+    import socket
+
+    try:  # viser retries other ports in silence when it cannot bind: find out first, and say so
+        with socket.create_server((args.host, args.port)):
+            pass
+    except OSError as exc:
+        raise SortCellError(
+            f"--host {args.host} --port {args.port}: cannot listen there: {exc.strerror or exc}"
+        ) from None
     serve(host=args.host, port=args.port, scene_path=args.scene, open_browser=args.open)
     return 0
 
@@ -186,7 +212,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_serve)
 
     p = sub.add_parser("scene", help="write a random paper-like scene")
-    p.add_argument("--seed", type=int, required=True)
+    p.add_argument("--seed", type=_seed, required=True)
     p.add_argument("--cubes", type=int, default=9)
     p.add_argument("--robot", default=None, help="robot model (default: the template's, arm4)")
     p.add_argument("-o", "--output", required=True, help="output file, or - for stdout")
@@ -201,7 +227,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("plan", help="plan a scene and print the chosen picks")
     p.add_argument("--scene", default=str(DEFAULT_SCENE))
     p.add_argument("--planner", default=DEFAULT_PLANNER, choices=PLANNER_NAMES)
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=_seed, default=0)
     p.add_argument("--robot", default=None, help="override the scene's robot model")
     p.add_argument("--population", type=int, default=None, help="GA population size")
     p.add_argument("--generations", type=int, default=None, help="GA generations")
@@ -217,7 +243,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("compare", help="the paper's experiment: every planner on many scenes, against the optimum")
     p.add_argument("--sets", type=int, default=5, help="number of random paper-like scenes")
-    p.add_argument("--seed", type=int, default=0, help="seed of the first scene (then seed+1, ...)")
+    p.add_argument("--seed", type=_seed, default=0, help="seed of the first scene (then seed+1, ...)")
     p.add_argument("--cubes", type=int, default=9)
     p.add_argument("--robot", default=None)
     p.add_argument("--scenes", nargs="+", default=None, help="scene files instead of random scenes")

@@ -69,6 +69,11 @@ def choices_table(results: list, planner: str) -> str:
     return "\n".join(lines)
 
 
+def ci(half_width: float) -> str:
+    """'±0.12', or 'n/a' where one scene gives no interval."""
+    return "n/a" if half_width != half_width else f"±{half_width:.2f}"
+
+
 def summary_table(rows: list) -> str:
     """Means with 95 % confidence intervals, ratio to the optimum, share optimal, median plan time."""
     lines = [
@@ -76,7 +81,7 @@ def summary_table(rows: list) -> str:
     ]
     for r in rows:
         lines.append(
-            f"{r.planner:<11}{r.mean:>11.2f}{'±' + format(r.ci95, '.2f'):>10}{r.mean_ratio:>16.4f}"
+            f"{r.planner:<11}{r.mean:>11.2f}{ci(r.ci95):>10}{r.mean_ratio:>16.4f}"
             f"{r.share_optimal * 100:>8.1f}%{r.median_plan_time_s * 1e3:>10.2f} ms"
         )
     return "\n".join(lines)

@@ -18,7 +18,7 @@ from app.planning import PLANNER_NAMES
 from app.report import summary_table
 from app.scene import random_scene_dict, scene_from_dict
 
-PAPER = {"ga": 10.6, "sequential": 8.0}
+PAPER = {"ga-paper": 10.6, "sequential": 8.0}  # the paper's own GA and its sequential baseline
 
 
 def _scenes(n_sets: int, n_cubes: int, seed: int):

@@ -122,3 +122,10 @@ def test_plan_writes_nothing_when_the_output_folder_is_missing(tmp_path):
     target = tmp_path / "missing" / "p.json"
     _assert_one_line_error(sortcell("plan", "-o", str(target)), "does not exist")
     assert not target.parent.exists()
+
+
+def test_negative_seeds_a_missing_plot_folder_and_an_unusable_host_are_one_line_errors(tmp_path):
+    _assert_one_line_error(sortcell("scene", "--seed", "-1", "-o", str(tmp_path / "s.json")), "--seed")
+    _assert_one_line_error(sortcell("plan", "--seed", "-1"), "--seed")
+    _assert_one_line_error(sortcell("compare", "--sets", "1000", "--plot", str(tmp_path / "no" / "f.png")), "no")
+    _assert_one_line_error(sortcell("serve", "--host", "999.1.1.1", "--port", "0"), "cannot listen")

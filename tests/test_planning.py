@@ -169,3 +169,33 @@ def test_the_neighbourhood_holds_every_insert_and_swap_exactly_once(n):
         expected |= {tuple(moved), tuple(swapped)}
     expected.discard(tuple(base))
     assert {tuple(m) for m in maps.tolist()} == expected
+
+
+@pytest.mark.parametrize("n_cubes", [1, 2, 3, 4, 5])
+def test_every_planner_handles_scenes_of_a_few_cubes_and_the_ga_finds_their_optimum(n_cubes):
+    for seed in range(3):
+        pr = random_problem(seed, n_cubes)
+        results = {name: run_planner(pr, name, seed=seed) for name in PLANNER_NAMES}
+        assert results["ga"].value == results["exact"].value == brute_force_best(pr)
+        assert all(r.value <= results["exact"].value for r in results.values())
+
+
+def test_the_ga_compares_value_first_whatever_the_scale_of_the_values():
+    from app.problem import Problem
+    from app.scene import random_scene_dict, scene_from_dict
+
+    data = random_scene_dict(seed=3, n_cubes=9)
+    for material in data["materials"].values():
+        material["value"] *= 1e-6  # values are scene data: a tie-break in seconds must not outweigh them
+    pr = Problem(scene_from_dict(data))
+    assert run_planner(pr, "ga").value == pytest.approx(run_planner(pr, "exact").value, rel=1e-12)
+
+
+def test_exact_refuses_a_problem_past_its_work_budget():
+    with pytest.raises(PlannerError, match="expansions"):
+        solve_exact(random_problem(0, 20), ExactOptions(max_expansions=1000))
+
+
+def test_a_negative_seed_is_refused_by_name():
+    with pytest.raises(PlannerError, match="seed"):
+        run_planner(random_problem(0), "ga", seed=-1)

@@ -106,3 +106,23 @@ def test_arrival_order_on_the_paper_scene_sorts_about_half_of_the_cubes():
     decoded = pr.decode(arrival)
     assert 3 <= len(decoded.picks) <= 6
     assert {pk.source for pk in decoded.picks[:1]} == {HOME}
+
+
+def test_a_very_late_free_time_finds_nothing_to_pick():
+    pr = random_problem(2)
+    n = pr.n_cubes
+    finish, k = pr.earliest_finish(np.zeros(n, dtype=int), np.arange(n), np.full(n, 1e6))
+    assert np.all(np.isinf(finish)) and np.all(k == -1)
+
+
+def test_a_cube_can_be_met_until_it_leaves_a_belt_that_ends_within_reach():
+    """Picks stay feasible up to the last grid time at which the grip ends with the cube still on the belt."""
+    from app.problem import Problem
+    from app.scene import random_scene_dict, scene_from_dict
+
+    data = random_scene_dict(seed=1, n_cubes=9)
+    data["conveyor"]["length"] = 0.6  # the belt now ends at x = 0.15 m, well inside the arm's reach
+    pr = Problem(scene_from_dict(data))
+    for i in range(pr.n_cubes):
+        last = np.flatnonzero(pr.valid[i])[-1]
+        assert last + pr.n_grip == pr.k_leave[i], f"cube {i}: window ends at {last}, not when the cube leaves"

@@ -113,3 +113,38 @@ def test_a_bin_out_of_reach_is_refused_when_the_problem_is_built():
     data = _mutated(_set(["bins", 1, "center_xyz"], [1.5, -1.0, 0.03]))
     with pytest.raises(SceneError, match=r"bins\[1\] \(wood\).*out of the arm4's reach"):
         Problem(scene_from_dict(data, source="far-bin.json"))
+
+
+def test_a_bin_standing_on_the_belt_is_refused(tmp_path):
+    path = tmp_path / "bin.json"
+    path.write_text(json.dumps(_mutated(_set(["bins", 0, "center_xyz"], [0.1, 0.24, 0.05]))))
+    with pytest.raises(SceneError, match=r"bins\[0\].center_xyz: the plastic bin overlaps the belt"):
+        load_scene(path)
+
+
+def test_overlapping_cubes_are_refused(tmp_path):
+    def edit(d):
+        d["cubes"][1]["xyz"] = [d["cubes"][0]["xyz"][0] + 0.01, d["cubes"][0]["xyz"][1], d["cubes"][0]["xyz"][2]]
+
+    path = tmp_path / "overlap.json"
+    path.write_text(json.dumps(_mutated(edit)))
+    with pytest.raises(SceneError, match=r"cubes\[1\].xyz: cube 'c2' overlaps cube 'c1'"):
+        load_scene(path)
+
+
+def test_a_robot_model_must_be_a_plain_folder_name(tmp_path):
+    path = tmp_path / "model.json"
+    path.write_text(json.dumps(_mutated(_set(["robot", "model"], "../robots/arm4"))))
+    with pytest.raises(SceneError, match="robot.model"):
+        load_scene(path)
+
+
+def test_a_negative_random_scene_seed_is_refused():
+    with pytest.raises(SceneError, match="--seed"):
+        random_scene_dict(seed=-1, n_cubes=9)
+
+
+def test_a_belt_so_slow_that_the_tables_would_not_fit_is_refused_naming_the_speed():
+    data = _mutated(_set(["conveyor", "speed"], 1e-6))
+    with pytest.raises(SceneError, match="conveyor.speed"):
+        Problem(scene_from_dict(data, source="slow.json"))

@@ -113,8 +113,16 @@ class ClientPage:
         p.planner.on_update(by_user(lambda _: self.on_planner_changed()))
         for handle in (p.plan_seed, p.population, p.generations, p.mutation_rate, p.crossover_rate):
             handle.on_update(by_user(lambda _: self.on_plan_values_changed()))
-        p.plan_button.on_click(lambda _: self.on_plan())
-        p.compare_button.on_click(lambda _: self.on_compare())
+
+        # on_plan and on_compare say whether work started (for tests); a click's callback returns nothing.
+        def plan_clicked(_: viser.GuiEvent[Any]) -> None:
+            self.on_plan()
+
+        def compare_clicked(_: viser.GuiEvent[Any]) -> None:
+            self.on_compare()
+
+        p.plan_button.on_click(plan_clicked)
+        p.compare_button.on_click(compare_clicked)
         p.cancel_button.on_click(lambda _: self.session.cancel())
         p.play_pause.on_click(lambda event: self.on_play(event.target.value == "Play"))
         p.time.on_update(by_user(lambda _: self.on_scrub(p.time.value)))

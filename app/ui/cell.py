@@ -170,10 +170,11 @@ class CellView:
 
     def _draw_robot(self, problem: Problem) -> None:
         placement = problem.scene.robot
+        x, y, z = (float(v) for v in placement.base_xyz)
         self.client.scene.add_frame(
             f"{ROOT}/robot",
             show_axes=False,
-            position=tuple(float(v) for v in placement.base_xyz),
+            position=(x, y, z),
             wxyz=yaw_wxyz(placement.base_yaw),
         )
         self._urdf = ViserUrdf(self.client, problem.robot.urdf_path, root_node_name=f"{ROOT}/robot")

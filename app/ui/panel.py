@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any, TypeVar
 
 import numpy as np
 import viser
@@ -18,8 +18,20 @@ from app.ui.controls import (
     SPEED_RANGE,
 )
 
+if TYPE_CHECKING:
+    from viser._gui_handles import _GuiInputHandle  # the base of every input handle, the progress bar's too
+
 PLAYBACK_RATES = (0.1, 10.0)  # playback seconds per wall-clock second
 NO_PLAN = "No plan yet: choose a planner and press **Plan**."
+
+T = TypeVar("T")
+
+
+def set_value(handle: _GuiInputHandle[T], value: T) -> None:
+    """`handle.value = value`: sends the value to the browser and runs the handle's update callbacks."""
+    # viser defines the `value` setter apart from its getter (another method sits between), so mypy
+    # sees only the getter and takes the property as read-only; at run time it is settable.
+    handle.value = value  # type: ignore[misc]
 
 
 class ControlPanel:
@@ -150,7 +162,7 @@ class ControlPanel:
         if fraction is None:
             self.progress.visible = False
         else:
-            self.progress.value = float(np.clip(100.0 * fraction, 0.0, 100.0))
+            set_value(self.progress, float(np.clip(100.0 * fraction, 0.0, 100.0)))
             self.progress.visible = fraction < 1.0
 
     def show_busy(self, busy: bool) -> None:
@@ -158,7 +170,7 @@ class ControlPanel:
         self.compare_button.disabled = busy
         self.cancel_button.visible = busy
         if busy:
-            self.progress.value = 0.0
+            set_value(self.progress, 0.0)
             self.progress.visible = True
 
     def show_random_controls(self) -> None:
@@ -172,10 +184,10 @@ class ControlPanel:
         ga = name in GA_PLANNERS
         if ga:
             d = ga_defaults(name)
-            self.population.value = d["population"]
-            self.generations.value = d["generations"]
-            self.mutation_rate.value = d["mutation_rate"]
-            self.crossover_rate.value = d["crossover_rate"]
+            set_value(self.population, d["population"])
+            set_value(self.generations, d["generations"])
+            set_value(self.mutation_rate, d["mutation_rate"])
+            set_value(self.crossover_rate, d["crossover_rate"])
         for handle in (self.population, self.generations, self.mutation_rate, self.crossover_rate):
             handle.disabled = not ga
 
@@ -183,7 +195,7 @@ class ControlPanel:
         self.time.max = round(max(t_end, 0.01), 2)
 
     def show_time(self, t: float, t_end: float) -> None:
-        self.time.value = round(t, 2)
+        set_value(self.time, round(t, 2))
         self.set_markdown(self.clock, "clock", f"t = {t:.2f} s of {t_end:.2f} s")
 
     def show_history(self, history: tuple[float, ...]) -> None:

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from app.problem import Problem
-from app.simulate import Simulation
+from app.simulate import Event, Simulation
 
 GRAVITY = 9.81  # m/s^2: a released cube drops freely into its bin
 BIN_WALL = 0.004  # m: wall and floor thickness of the drawn bins (cubes rest on the floor)
@@ -40,9 +40,9 @@ def wxyz_from_matrix(R: np.ndarray) -> np.ndarray:
     else:
         s = 2.0 * math.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1])
         q = [(m[1, 0] - m[0, 1]) / s, (m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s]
-    q = np.array(q)
-    q /= np.linalg.norm(q)
-    return q if q[0] >= 0 else -q
+    wxyz = np.array(q)
+    wxyz /= np.linalg.norm(wxyz)
+    return wxyz if wxyz[0] >= 0 else -wxyz
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -126,14 +126,18 @@ class Playback:
 
     def _build_carries(self, problem: Problem, sim: Simulation) -> None:
         grips = {e.cube: e.t for e in sim.events if e.kind == "grip"}
-        releases = [e for e in sim.events if e.kind == "release"]
+        releases: list[tuple[Event, int]] = []  # each release with the bin it drops into
+        for e in sim.events:
+            if e.kind == "release":
+                assert e.bin is not None, "simulate() gives every release its bin"
+                releases.append((e, int(e.bin)))
         per_bin: dict[int, int] = {}
-        for e in releases:
-            per_bin[int(e.bin)] = per_bin.get(int(e.bin), 0) + 1
+        for _, b in releases:
+            per_bin[b] = per_bin.get(b, 0) + 1
         slots = {b: bin_slots(problem, b, n) for b, n in per_bin.items()}
         used = dict.fromkeys(per_bin, 0)
-        for e in sorted(releases, key=lambda ev: ev.t):
-            i, b = e.cube, int(e.bin)
+        for e, b in sorted(releases, key=lambda eb: eb[0].t):
+            i = e.cube
             t_grip = grips[i]
             for n in range(self._index(t_grip), self._index(e.t) + 2):
                 n = min(n, len(self.q) - 1)

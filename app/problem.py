@@ -276,11 +276,11 @@ class Problem:
             if i in seen:
                 skipped.append((i, "already sorted"))
                 continue
-            finish, k = self.earliest_finish(np.array(source), np.array(i), np.array(t_free))
+            finish_a, k_a = self.earliest_finish(np.array(source), np.array(i), np.array(t_free))
+            finish, k = float(finish_a), int(k_a)
             if not np.isfinite(finish):
                 skipped.append((i, "left the arm's reach before it could be met"))
                 continue
-            k = int(k)
             seen.add(i)
             picks.append(
                 Pick(
@@ -291,11 +291,11 @@ class Problem:
                     t_start=t_free,
                     t_contact=float(self.t_grid[k]),
                     t_release=float(self.t_release[i, k]),
-                    t_finish=float(finish),
+                    t_finish=finish,
                 )
             )
             value += self.values[i]
-            t_free, source = float(finish), int(self.cube_bin[i]) + 1
+            t_free, source = finish, int(self.cube_bin[i]) + 1
         return Decoded(picks=tuple(picks), skipped=tuple(skipped), value=float(value))
 
     def evaluate(self, orders: np.ndarray) -> np.ndarray:

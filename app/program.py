@@ -268,7 +268,11 @@ def dumps_program(value: Any, level: int = 0) -> str:
 def write_program_json(path: str | Path, program: Program) -> None:
     """Write the program as sortcell.program/1 JSON, atomically: a failed write leaves no file behind."""
     text = dumps_program(program.to_dict()) + "\n"
-    write_atomic(path, lambda f: f.write(text))
+
+    def write(f: IO[str]) -> None:
+        f.write(text)
+
+    write_atomic(path, write)
 
 
 def write_trajectory_csv(path: str | Path, program: Program) -> None:

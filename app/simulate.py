@@ -167,11 +167,12 @@ def sample(problem: Problem, motions: list[Motion], dt: float = TRAJECTORY_DT) -
             q[idx] = m.q0
         else:
             q_prev = m.q0
+            cube_id = problem.scene.cubes[m.cube].id if m.cube is not None else "?"
             for n, p in zip(idx, tool_target(problem, m, ts), strict=True):
                 qn = problem.kin.ik(p, q_prev)
                 if qn is None:
                     raise UnreachableError(
-                        f"{m.kind} of cube {problem.scene.cubes[m.cube].id} at t={t[n]:.2f} s: "
+                        f"{m.kind} of cube {cube_id} at t={t[n]:.2f} s: "
                         f"tool position {np.round(p, 4).tolist()} is out of reach"
                     )
                 q[n] = q_prev = qn

@@ -93,9 +93,12 @@ class _Replay:
                 raise ProgramError(f"{source}: robot.{key}: {link!r} is not a link of {rob['urdf']}")
         self.tool_frame = rob["tool_frame"]
         acc = self.spec.get("acceleration_limits")
-        ok = isinstance(acc, list) and len(acc) == len(rob["joint_names"])
-        if not ok or not all(
-            isinstance(a, int | float) and not isinstance(a, bool) and math.isfinite(a) and a > 0 for a in acc
+        if (
+            not isinstance(acc, list)
+            or len(acc) != len(rob["joint_names"])
+            or not all(
+                isinstance(a, int | float) and not isinstance(a, bool) and math.isfinite(a) and a > 0 for a in acc
+            )
         ):
             raise ProgramError(
                 f"{source}: robot.model: acceleration_limits of {rob['model']!r} in its robot.json must be "

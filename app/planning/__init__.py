@@ -45,7 +45,7 @@ def run_planner(
     """Plan with planner `name`; GA parameters left None take the planner's defaults. Same seed, same plan."""
     if name not in PLANNER_NAMES:
         raise PlannerError(f"unknown planner {name!r} (known: {', '.join(PLANNER_NAMES)})")
-    ga_args = {
+    ga_args: dict[str, Any] = {
         k: v
         for k, v in dict(
             population=population,
@@ -59,7 +59,7 @@ def run_planner(
         raise PlannerError(
             f"GA parameters ({', '.join(sorted(ga_args))}) apply only to the GA planners, not to {name}"
         )
-    history: tuple[float, ...] = ()
+    history: list[float] = []
     params: dict[str, Any] = {}
     t0 = time.perf_counter()
     if name == "sequential":
@@ -81,9 +81,9 @@ def run_planner(
     elif name == "ga-paper":
         from app.planning.ga_paper import GAPaperOptions, ga_paper
 
-        opts = GAPaperOptions(seed=seed, **ga_args)
-        order, history = ga_paper(problem, opts, progress=progress)
-        params = opts.params()
+        paper_opts = GAPaperOptions(seed=seed, **ga_args)
+        order, history = ga_paper(problem, paper_opts, progress=progress)
+        params = paper_opts.params()
     else:
         from app.planning.ga import GAOptions, ga
 

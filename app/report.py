@@ -137,13 +137,14 @@ def plot_comparison(path, results: list, rows: list) -> None:
     planners = [s.planner for s in rows]
     n_sets = len(results)
     show = min(n_sets, 20)  # beyond 20 sets, bars per set are unreadable: the means carry the message
-    fig, ax = plt.subplots(figsize=(max(6.0, 0.6 * (show + 2) * max(1, len(planners)) / 2), 4.0))
+    fig, ax = plt.subplots(figsize=(min(14.0, 4.0 + 0.5 * (show + 1)), 4.5))
     width = 0.8 / len(planners)
     x = np.arange(show + 1)
     for k, p in enumerate(planners):
         vals = [r.results[p].value for r in results[:show]] + [rows[k].mean]
         ax.bar(x + (k - (len(planners) - 1) / 2) * width, vals, width, label=p)
-    ax.set_xticks(x, [f"Set {n + 1}" for n in range(show)] + [f"Mean ({n_sets})"])
+    ax.set_xticks(x, [str(n + 1) for n in range(show)] + [f"mean\n({n_sets} sets)"])
+    ax.set_xlabel("set" if show == n_sets else f"set (the first {show} of {n_sets})")
     ax.set_ylabel("total value sorted")
     ax.set_title("Planners compared (bars per set, and the means)")
     ax.set_ylim(0, 1.18 * max(r.results[p].value for r in results for p in planners) + 0.5)

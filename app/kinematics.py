@@ -13,6 +13,7 @@ import numpy as np
 import placo
 import yourdfpy
 
+from app.frames import T_world_base_from
 from app.robot import Robot
 
 # Convergence thresholds: tight, because sampled trajectories are differentiated twice.
@@ -20,15 +21,6 @@ IK_POSITION_TOL = 1e-7  # m
 IK_AXIS_TOL = 1e-6  # |z_tool - z_down|, about the angle in rad
 IK_MAX_ITERATIONS = 40
 TOOL_DOWN_WORLD = np.array([0.0, 0.0, -1.0])
-
-
-def T_world_base_from(base_xyz: np.ndarray, base_yaw: float) -> np.ndarray:
-    """(4, 4) pose of a robot base placed at `base_xyz` (m) turned by `base_yaw` (rad) about world z."""
-    c, s = math.cos(base_yaw), math.sin(base_yaw)
-    T = np.eye(4)
-    T[:3, :3] = [[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]
-    T[:3, 3] = base_xyz
-    return T
 
 
 class Kinematics:

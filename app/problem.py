@@ -151,10 +151,6 @@ class Problem:
             self.p_world_drop[b], self.q_bins[b] = p, q
         self.q_sources = np.vstack([self.robot.home_q[None, :], self.q_bins])
 
-    def p_world_top(self, i: int, t: np.ndarray | float) -> np.ndarray:
-        """Centre of cube i's top face at time(s) t: where the tool touches it."""
-        return self.scene.p_world_cube(i, t) + np.array([0.0, 0.0, self.scene.cubes[i].size / 2])
-
     def _build_paths(self, leave: np.ndarray) -> None:
         N, K, dt = self.n_cubes, self.K, self.dt
         h = np.array([0.0, 0.0, self.robot.approach_height])
@@ -164,7 +160,7 @@ class Problem:
         base_xy = self.scene.robot.base_xyz[:2]
         for i in range(N):
             n_on = min(self.k_leave[i] + self.n_lift + 2, K)  # a lift may end past the belt's end
-            top = self.p_world_top(i, self.t_grid[:n_on])
+            top = self.scene.p_world_top(i, self.t_grid[:n_on])
             k_near = int(np.argmin(np.linalg.norm(top[: self.k_leave[i] + 1, :2] - base_xy, axis=1)))
             self.q_contact[i, :n_on], _, _ = reach_interval(self.kin, top, k_near)
             self.q_above[i, :n_on], _, _ = reach_interval(self.kin, top + h, k_near)

@@ -148,6 +148,15 @@ class Scene:
         t = np.asarray(t, dtype=float)
         return self.cubes[i].xyz + (self.conveyor.speed * t)[..., None] * self.conveyor.direction
 
+    def p_world_top(self, i: int, t: np.ndarray | float) -> np.ndarray:
+        """Centre of cube i's top face at time(s) t while it rides the belt: where the tool touches it."""
+        return self.p_world_cube(i, t) + np.array([0.0, 0.0, self.cubes[i].size / 2])
+
+    def p_world_cubes(self, t: float) -> np.ndarray:
+        """(N, 3) m centres of every cube at time t, as if all still rode the belt."""
+        p0 = np.array([c.xyz for c in self.cubes]).reshape(-1, 3)
+        return p0 + self.conveyor.speed * float(t) * self.conveyor.direction
+
     def leave_time(self, i: int) -> float:
         """Time (s) at which cube i's centre passes the belt's end and the cube is lost."""
         along0 = float(self.conveyor.along(self.cubes[i].xyz))

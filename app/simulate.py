@@ -134,13 +134,13 @@ def tool_target(problem: Problem, m: Motion, t: np.ndarray) -> np.ndarray:
     T = m.t1 - m.t0
     z = np.array([0.0, 0.0, 1.0])
     if m.kind == "Grip":
-        return problem.p_world_top(i, t)
+        return problem.scene.p_world_top(i, t)
     if m.kind == "Approach":
-        start = problem.p_world_top(i, m.t0)
+        start = problem.scene.p_world_top(i, m.t0)
         u = tracking_ramp_in(tau, T, problem.speed)
         return start + u[:, None] * d + (h * (1.0 - smoothstep(tau / T)))[:, None] * z
     if m.kind == "Lift":
-        start = problem.p_world_top(i, m.t0)
+        start = problem.scene.p_world_top(i, m.t0)
         u = tracking_ramp_out(tau, T, problem.speed)
         return start + u[:, None] * d + (h * smoothstep(tau / T))[:, None] * z
     raise ValueError(f"{m.kind} is not a tracking motion")

@@ -18,6 +18,7 @@ import numpy as np
 import yourdfpy
 
 from app.errors import SceneError, SortCellError
+from app.frames import T_world_base_from
 from app.paths import REPO_ROOT, ROBOTS_DIR
 from app.program import ProgramError, load_program
 from app.scene import Scene, scene_from_dict
@@ -105,10 +106,7 @@ class _Replay:
                 f"{len(rob['joint_names'])} positive numbers"
             )
         self.acc_model = np.asarray(acc, dtype=float)
-        c, s = math.cos(rob["base_yaw"]), math.sin(rob["base_yaw"])
-        self.T_world_base = np.eye(4)
-        self.T_world_base[:3, :3] = [[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]
-        self.T_world_base[:3, 3] = rob["base_xyz"]
+        self.T_world_base = T_world_base_from(np.asarray(rob["base_xyz"], dtype=float), float(rob["base_yaw"]))
         self.scene = scene
         self.names = list(rob["joint_names"])
         joints = {j.name: j for j in self.urdf.robot.joints}
@@ -151,7 +149,7 @@ class _Replay:
 
     def cube_top(self, i: int, t: float) -> np.ndarray:
         """(3,) m centre of cube i's top face at time t (s), carried by the belt."""
-        return self.scene.p_world_cube(i, t) + np.array([0.0, 0.0, self.scene.cubes[i].size / 2])
+        return self.scene.p_world_top(i, t)
 
 
 def _fmt_xyz(p: np.ndarray) -> str:

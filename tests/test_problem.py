@@ -63,7 +63,7 @@ def test_the_pickable_window_ends_where_ik_stops_reaching_or_tracking_gets_too_f
                 continue
             # The pick's span, plus one grid step each side for the finite differences.
             span = pr.t_grid[k] + pr.dt * np.arange(-pr.n_desc - 1, pr.n_grip + pr.n_lift + 2)
-            tops = np.array([pr.p_world_top(i, t) for t in span])
+            tops = np.array([pr.scene.p_world_top(i, t) for t in span])
             q_contact = [kin.ik(p) for p in tops]
             q_above = [kin.ik(p + h) for p in tops]
             if any(q is None for q in q_contact[1:-1] + q_above[1:-1]):

@@ -104,8 +104,7 @@ class Playback:
     def __init__(self, problem: Problem, sim: Simulation | None) -> None:
         scene = problem.scene
         self.n_cubes = len(scene.cubes)
-        self._p0 = np.array([c.xyz for c in scene.cubes]).reshape(-1, 3)
-        self._velocity = scene.conveyor.speed * scene.conveyor.direction
+        self._scene = scene
         self._leave = np.array([scene.leave_time(i) for i in range(self.n_cubes)])
         self.sizes = np.array([c.size for c in scene.cubes])
         if sim is None:
@@ -192,7 +191,7 @@ class Playback:
     def cube_poses(self, t: float) -> CubePoses:
         """Every cube's state, centre and orientation at time t (s)."""
         n = self.n_cubes
-        p = self._p0 + float(t) * self._velocity[None, :]
+        p = self._scene.p_world_cubes(t)
         wxyz = np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
         state = [BELT] * n
         for i in range(n):

@@ -1,0 +1,361 @@
+"""Robot-robot and robot-box distances by a real collision library (coal) on the URDFs' own geometry.
+
+Several robots along one belt must never come within CLEARANCE_M of each other, and a robot's bin must
+not lie where another robot's body passes. This room answers both from the URDF alone: every link's
+collision geometry (its <visual> primitives when a link has no <collision>: our URDFs carry visuals
+only), posed by a vectorised FK of the URDF's kinematic tree, with coal computing the distance of every
+shape pair that matters. Nothing here hand-codes a distance between primitives; numpy only bounds each
+pair from below by bounding spheres, so coal is asked about the few pairs per sample that can be the
+nearest. Like app.verify it imports nothing of the planner's world model (no placo, app.robot,
+app.scene, app.kinematics, app.problem, app.planning): verify proves the planner kept robots apart.
+
+Distances are signed, as coal gives them: positive apart, 0 touching, negative when the shapes overlap
+(about the penetration depth).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import coal
+import numpy as np
+import yourdfpy
+
+from app.errors import SortCellError
+
+CLEARANCE_M = 0.010  # m: robots never come closer than this to each other
+_JOINT_TYPES = ("fixed", "revolute", "continuous", "prismatic")
+
+
+class CollisionError(SortCellError):
+    """A robot's URDF cannot be turned into collision bodies (names the file and the link or joint)."""
+
+
+# ------------------------------------------------------------------------------------------------ FK
+def rotations(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
+    """(M, 3, 3) rotations by `angle` (M,) rad about the unit `axis` (3,) (Rodrigues)."""
+    x, y, z = axis / np.linalg.norm(axis)
+    K = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+    s, c = np.sin(angle)[:, None, None], np.cos(angle)[:, None, None]
+    return np.eye(3) + s * K + (1.0 - c) * (K @ K)
+
+
+def through_joint(T_world_parent: np.ndarray, joint: Any, value: np.ndarray | None) -> np.ndarray:
+    """(M, 4, 4) world pose of a yourdfpy joint's child link from its parent's (M, 4, 4) and its value.
+
+    `value` (M,) rad or m, None for a fixed joint. A prismatic joint moves along its axis as yourdfpy
+    does (not normalised); a revolute or continuous one turns about it.
+    """
+    origin = joint.origin if joint.origin is not None else np.eye(4)
+    T = T_world_parent @ origin
+    if joint.type == "fixed" or value is None:
+        return T
+    M = len(value)
+    axis = np.asarray(joint.axis if joint.axis is not None else [1.0, 0.0, 0.0], dtype=float)
+    motion = np.broadcast_to(np.eye(4), (M, 4, 4)).copy()
+    if joint.type == "prismatic":
+        motion[:, :3, 3] = value[:, None] * axis
+    else:
+        motion[:, :3, :3] = rotations(axis, value)
+    return T @ motion
+
+
+def T_world_base_of(base_xyz: Sequence[float], base_yaw: float) -> np.ndarray:
+    """(4, 4) pose of a robot base at `base_xyz` (3,) m turned by `base_yaw` rad about world z."""
+    c, s = math.cos(base_yaw), math.sin(base_yaw)
+    T = np.eye(4)
+    T[:2, :2] = [[c, -s], [s, c]]
+    T[:3, 3] = np.asarray(base_xyz, dtype=float)
+    return T
+
+
+# -------------------------------------------------------------------------------------------- shapes
+@dataclass(frozen=True, kw_only=True)
+class Shape:
+    """One collision shape of a link: coal geometry at `T_link_shape` (4, 4); its bounding sphere."""
+
+    name: str  # "<link>:<kind><k>", k counting the link's shapes from 0
+    link: str
+    geometry: Any  # a coal.CollisionGeometry
+    T_link_shape: np.ndarray  # (4, 4)
+    center_shape: np.ndarray  # (3,) m: bounding sphere centre in the shape's frame
+    radius: float  # m: bounding sphere radius
+
+
+def _mesh_geometry(filename: str, scale: Any, folder: Path, source: str) -> tuple[Any, np.ndarray, float]:
+    """A coal BVH of a mesh file (relative to the URDF's folder) and its bounding sphere (centre, radius)."""
+    import trimesh  # only robots with meshes need it
+
+    name = filename.removeprefix("file://")
+    if "://" in name:
+        raise CollisionError(f"{source}: mesh {filename!r}: use a path relative to the URDF, not a URI")
+    path = (folder / name) if not Path(name).is_absolute() else Path(name)
+    try:
+        mesh: Any = trimesh.load(str(path), force="mesh")
+    except Exception as exc:  # trimesh raises many kinds; all mean "unusable mesh"
+        raise CollisionError(f"{source}: mesh {filename!r}: cannot load {path}: {exc}") from None
+    factor = np.ones(3) if scale is None else np.broadcast_to(np.asarray(scale, dtype=np.float64), (3,))
+    vertices = np.asarray(mesh.vertices, dtype=np.float64) * factor
+    faces = np.asarray(mesh.faces, dtype=np.int64)
+    if not len(vertices) or not len(faces):
+        raise CollisionError(f"{source}: mesh {filename!r}: has no triangles")
+    bvh = coal.BVHModelOBBRSS()
+    bvh.beginModel(len(faces), len(vertices))
+    bvh.addVertices(np.ascontiguousarray(vertices))
+    bvh.addTriangles(np.ascontiguousarray(faces))
+    bvh.endModel()
+    center = (vertices.min(axis=0) + vertices.max(axis=0)) / 2
+    return bvh, center, float(np.max(np.linalg.norm(vertices - center, axis=1)))
+
+
+def _shapes_of(urdf: yourdfpy.URDF, folder: Path, source: str) -> tuple[Shape, ...]:
+    shapes = []
+    for link in urdf.robot.links:
+        elements = link.collisions if link.collisions else link.visuals
+        for k, el in enumerate(elements):
+            g = el.geometry
+            center = np.zeros(3)
+            if g.box is not None:
+                size = np.asarray(g.box.size, dtype=float)
+                geom, kind, radius = coal.Box(*size), "box", float(np.linalg.norm(size) / 2)
+            elif g.cylinder is not None:
+                r, length = float(g.cylinder.radius), float(g.cylinder.length)
+                geom, kind, radius = coal.Cylinder(r, length), "cylinder", math.hypot(r, length / 2)
+            elif g.sphere is not None:
+                geom, kind, radius = coal.Sphere(float(g.sphere.radius)), "sphere", float(g.sphere.radius)
+            elif g.mesh is not None:
+                geom, center, radius = _mesh_geometry(g.mesh.filename, g.mesh.scale, folder, source)
+                kind = "mesh"
+            else:
+                kinds = "a box, cylinder, sphere or mesh"
+                raise CollisionError(f"{source}: link {link.name}: geometry {k} is not {kinds}")
+            shapes.append(
+                Shape(
+                    name=f"{link.name}:{kind}{k}",
+                    link=link.name,
+                    geometry=geom,
+                    T_link_shape=el.origin if el.origin is not None else np.eye(4),
+                    center_shape=center,
+                    radius=radius,
+                )
+            )
+    return tuple(shapes)
+
+
+class Body:
+    """A robot's collision body: its URDF's shapes, placed at a base pose, posed for joint samples q (M, n).
+
+    `joint_names` orders the columns of q (default: the URDF's actuated joints in its own order); every
+    actuated joint must be among them.
+    """
+
+    def __init__(
+        self,
+        urdf_path: str | Path,
+        *,
+        base_xyz: Sequence[float],
+        base_yaw: float,
+        joint_names: Sequence[str] | None = None,
+        name: str = "",
+    ) -> None:
+        path = Path(urdf_path)
+        source = str(path)
+        try:
+            urdf = yourdfpy.URDF.load(str(path), load_meshes=False, build_scene_graph=False)
+        except Exception as exc:  # yourdfpy raises many kinds; all mean "unusable URDF"
+            raise CollisionError(f"{source}: cannot load the URDF: {exc}") from None
+        self.name = name
+        self.urdf_path = path
+        self.joint_names = list(joint_names) if joint_names is not None else list(urdf.actuated_joint_names)
+        self.T_world_base = T_world_base_of(base_xyz, base_yaw)
+        for j in urdf.robot.joints:
+            if j.type not in _JOINT_TYPES or j.mimic is not None:
+                raise CollisionError(f"{source}: joint {j.name} ({j.type}) is not supported")
+            if j.type != "fixed" and j.name not in self.joint_names:
+                raise CollisionError(f"{source}: joint_names: joint {j.name} is missing")
+        # joints in an order where every parent link is posed before its child
+        children: dict[str, list[Any]] = {}
+        for j in urdf.robot.joints:
+            children.setdefault(j.parent, []).append(j)
+        roots = [lk.name for lk in urdf.robot.links if lk.name not in {j.child for j in urdf.robot.joints}]
+        if len(roots) != 1:
+            raise CollisionError(f"{source}: the URDF has {len(roots)} root links, not one")
+        order, todo = [], [roots[0]]
+        while todo:
+            link = todo.pop()
+            for j in children.get(link, []):
+                order.append(j)
+                todo.append(j.child)
+        self._joints = order
+        self._root = roots[0]
+        self.link_shapes = _shapes_of(urdf, path.parent, source)
+        self._T_link_shape = np.array([s.T_link_shape for s in self.link_shapes]).reshape(-1, 4, 4)
+        self._centers = np.array([s.center_shape for s in self.link_shapes]).reshape(-1, 3)
+        self.radii = np.array([s.radius for s in self.link_shapes])
+
+    def _q(self, q: np.ndarray) -> np.ndarray:
+        q = np.asarray(q, dtype=float)
+        if q.ndim == 1:
+            q = q[None, :]
+        if q.ndim != 2 or q.shape[1] != len(self.joint_names):
+            who = self.name or self.urdf_path
+            raise CollisionError(f"{who}: q: shape {q.shape}, expected (M, {len(self.joint_names)})")
+        return q
+
+    def link_poses(self, q: np.ndarray) -> dict[str, np.ndarray]:
+        """World pose (M, 4, 4) of every link for joint samples q (M, n) (or one sample (n,))."""
+        q = self._q(q)
+        poses = {self._root: np.broadcast_to(self.T_world_base, (len(q), 4, 4)).copy()}
+        for j in self._joints:
+            value = q[:, self.joint_names.index(j.name)] if j.type != "fixed" else None
+            poses[j.child] = through_joint(poses[j.parent], j, value)
+        return poses
+
+    def poses(self, q: np.ndarray) -> np.ndarray:
+        """(M, S, 4, 4) world transform of every shape of `link_shapes` for joint samples q (M, n)."""
+        links = self.link_poses(q)
+        M = len(next(iter(links.values())))
+        if not self.link_shapes:
+            return np.zeros((M, 0, 4, 4))
+        T_link = np.stack([links[s.link] for s in self.link_shapes], axis=1)  # (M, S, 4, 4)
+        return T_link @ self._T_link_shape[None]
+
+    def spheres(self, T_world_shapes: np.ndarray) -> np.ndarray:
+        """(M, S, 3) m world centres of the shapes' bounding spheres (radii: `radii`)."""
+        return np.einsum("msij,sj->msi", T_world_shapes[..., :3, :3], self._centers) + T_world_shapes[..., :3, 3]
+
+
+# --------------------------------------------------------------------------------------------- distances
+def _nearest(
+    geoms_a: Sequence[Any],
+    T_a: np.ndarray,
+    c_a: np.ndarray,
+    r_a: np.ndarray,
+    geoms_b: Sequence[Any],
+    T_b: np.ndarray,
+    c_b: np.ndarray,
+    r_b: np.ndarray,
+    exact_below: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per sample the signed distance (M,) m between the nearest shapes of two sets, and their indices.
+
+    T_a (M, A, 4, 4), c_a (M, A, 3) sphere centres, r_a (A,); the same for b. Each pair's bounding
+    spheres bound its distance from below; per sample, pairs are asked of coal in order of that bound
+    until the next bound is no smaller than the best distance found (or than `exact_below`), so the
+    answer is exact wherever it is below `exact_below` and elsewhere a lower bound no smaller than it.
+    """
+    M, A, B = len(T_a), T_a.shape[1], T_b.shape[1]
+    d = np.full(M, math.inf)
+    ia, ib = np.zeros(M, dtype=int), np.zeros(M, dtype=int)
+    if not (M and A and B):
+        return d, ia, ib
+    centre_gap = np.linalg.norm(c_a[:, :, None, :] - c_b[:, None, :, :], axis=-1)  # (M, A, B)
+    lower = (centre_gap - r_a[None, :, None] - r_b[None, None, :]).reshape(M, A * B)
+    nearest_bound = np.argmin(lower, axis=1)
+    ia[:], ib[:] = np.divmod(nearest_bound, B)
+    d[:] = lower[np.arange(M), nearest_bound]  # a lower bound, replaced below wherever it is under exact_below
+    rows = np.flatnonzero(d < exact_below)  # only these samples need coal at all
+    order = np.argsort(lower[rows], axis=1, kind="stable")
+    sorted_lower = np.take_along_axis(lower[rows], order, axis=1)
+    best = np.full(len(rows), math.inf)  # the nearest exact distance found so far, per row
+    computers = [[coal.ComputeDistance(ga, gb) for gb in geoms_b] for ga in geoms_a]
+    request, result = coal.DistanceRequest(), coal.DistanceResult()
+    identity, tf = coal.Transform3s(), coal.Transform3s()
+    T_a_inv = np.linalg.inv(T_a[rows])
+    for rank in range(A * B):
+        todo = np.flatnonzero(sorted_lower[:, rank] < np.minimum(best, exact_below))
+        if not len(todo):
+            break
+        i_all, j_all = np.divmod(order[todo, rank], B)
+        m_all = rows[todo]
+        T_rel = T_a_inv[todo, i_all] @ T_b[m_all, j_all]  # shape b in shape a's frame: one transform per call
+        R_rel, p_rel = np.ascontiguousarray(T_rel[:, :3, :3]), np.ascontiguousarray(T_rel[:, :3, 3])
+        found = np.empty(len(todo))
+        for k, (i, j) in enumerate(zip(i_all.tolist(), j_all.tolist(), strict=True)):
+            tf.setRotation(R_rel[k])
+            tf.setTranslation(p_rel[k])
+            result.clear()
+            computers[i][j](identity, tf, request, result)
+            found[k] = result.min_distance
+        better = found < best[todo]
+        best[todo[better]] = found[better]
+        ia[m_all[better]], ib[m_all[better]] = i_all[better], j_all[better]
+    # Where the best exact distance is at or above exact_below, the pairs never asked are bounded by their
+    # spheres at exact_below or more: the smaller of the two is a true lower bound, no smaller than exact_below.
+    far = best >= exact_below
+    unasked = np.where(sorted_lower >= exact_below, sorted_lower, math.inf).min(axis=1, initial=math.inf)
+    d[rows] = np.where(far, np.minimum(best, unasked), best)
+    return d, ia, ib
+
+
+def _samples(body: Body, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    T = body.poses(q)
+    return T, body.spheres(T)
+
+
+def min_distance(
+    a: Body, q_a: np.ndarray, b: Body, q_b: np.ndarray, *, exact_below: float = math.inf
+) -> tuple[np.ndarray, tuple[str, str]]:
+    """Per sample the smallest signed distance (M,) m between any shape of `a` and any of `b`.
+
+    q_a (M, n_a) and q_b (M, n_b) are the two robots' joints at the same M instants. Also returns the
+    names of the shape pair (of a, of b) at the sample where the two come closest. Negative on overlap.
+    A distance is exact where it is below `exact_below` (m); where it is not, the value returned is a
+    lower bound no smaller than `exact_below` (a clearance check needs no more, and skips coal there).
+    """
+    q_a, q_b = a._q(q_a), b._q(q_b)
+    if len(q_a) != len(q_b):
+        raise CollisionError(f"q_b: {len(q_b)} samples for the {len(q_a)} of q_a")
+    T_a, c_a = _samples(a, q_a)
+    T_b, c_b = _samples(b, q_b)
+    geoms_a, geoms_b = [s.geometry for s in a.link_shapes], [s.geometry for s in b.link_shapes]
+    d, ia, ib = _nearest(geoms_a, T_a, c_a, a.radii, geoms_b, T_b, c_b, b.radii, exact_below)
+    if not len(d) or not a.link_shapes or not b.link_shapes:
+        return d, ("", "")
+    m = int(np.argmin(d))
+    return d, (a.link_shapes[ia[m]].name, b.link_shapes[ib[m]].name)
+
+
+def bodies_overlap_at(a: Body, q_a: np.ndarray, b: Body, q_b: np.ndarray, *, clearance: float = 0.0) -> bool:
+    """True when the two bodies at one pose each (q_a (n_a,), q_b (n_b,)) are closer than `clearance` m.
+
+    With the default 0 it answers "do the two robots' bodies overlap (or touch) at rest".
+    """
+    d, _ = min_distance(a, np.atleast_2d(q_a), b, np.atleast_2d(q_b))
+    return bool(d[0] <= clearance)
+
+
+def distance_to_box(
+    body: Body, q: np.ndarray, center_xyz: Sequence[float], size_xyz: Sequence[float]
+) -> np.ndarray:
+    """(M,) m signed distance from the body at joint samples q (M, n) to a world-aligned box (a bin).
+
+    `center_xyz` (3,) m and `size_xyz` (3,) m full edge lengths. Negative where the body passes through it.
+    """
+    size = np.asarray(size_xyz, dtype=float)
+    if size.shape != (3,) or not np.all(size > 0):
+        raise CollisionError(f"size_xyz: must be three positive lengths, got {list(size_xyz)}")
+    center = np.asarray(center_xyz, dtype=float)
+    if center.shape != (3,):
+        raise CollisionError(f"center_xyz: must be three numbers, got {list(center_xyz)}")
+    q = body._q(q)
+    T_a, c_a = _samples(body, q)
+    M = len(q)
+    T_box = np.broadcast_to(np.eye(4), (M, 1, 4, 4)).copy()
+    T_box[:, 0, :3, 3] = center
+    d, _, _ = _nearest(
+        [s.geometry for s in body.link_shapes],
+        T_a,
+        c_a,
+        body.radii,
+        [coal.Box(*size)],
+        T_box,
+        T_box[:, :, :3, 3],
+        np.array([float(np.linalg.norm(size) / 2)]),
+        math.inf,
+    )
+    return d

@@ -211,11 +211,33 @@ def _instructions(sim: Simulation) -> list[Instruction]:
     return out
 
 
-def compile_program(sim: Simulation, *, planner: dict[str, Any]) -> Program:
+def _check_taken_elsewhere(taken: list[dict[str, Any]]) -> list[dict[str, Any]]:
+    """The cubes another robot of the cell grips, as summary.taken_elsewhere stores them (checked, plain)."""
+    if not isinstance(taken, list):
+        raise ProgramError("taken_elsewhere: must be a list of {cube, robot, t_grip}")
+    out = []
+    for k, entry in enumerate(taken):
+        if not isinstance(entry, dict) or set(entry) != {"cube", "robot", "t_grip"}:
+            raise ProgramError(f"taken_elsewhere[{k}]: must be a dict with exactly cube, robot and t_grip")
+        for key in ("cube", "robot"):
+            if not isinstance(entry[key], str) or not entry[key]:
+                raise ProgramError(f"taken_elsewhere[{k}].{key}: must be a non-empty string, got {entry[key]!r}")
+        t = entry["t_grip"]
+        if isinstance(t, bool) or not isinstance(t, int | float | np.floating) or not math.isfinite(t) or t < 0:
+            raise ProgramError(f"taken_elsewhere[{k}].t_grip: must be a finite time >= 0 s, got {t!r}")
+        out.append({"cube": entry["cube"], "robot": entry["robot"], "t_grip": float(t)})
+    return out
+
+
+def compile_program(
+    sim: Simulation, *, planner: dict[str, Any], taken_elsewhere: list[dict[str, Any]] | None = None
+) -> Program:
     """Compile a simulated cycle into a Program.
 
     `planner` = {"name": str, "seed": int | None, "params": dict, "plan_time_s": float}, supplied by the
-    caller and stored as it is (converted to plain JSON types).
+    caller and stored as it is (converted to plain JSON types). `taken_elsewhere`, in a cell of several
+    robots, lists the cubes of the scene another robot grips, [{"cube": id, "robot": id, "t_grip": s}]:
+    stored as summary.taken_elsewhere (verify then treats each as leaving the belt at t_grip).
     """
     problem, scene, decoded = sim.problem, sim.problem.scene, sim.decoded
     q = np.array(sim.q, dtype=float)
@@ -250,6 +272,8 @@ def compile_program(sim: Simulation, *, planner: dict[str, Any]) -> Program:
             if i not in {pk.cube for pk in decoded.picks}
         ],
     }
+    if taken_elsewhere is not None:
+        summary["taken_elsewhere"] = _check_taken_elsewhere(taken_elsewhere)
     return Program(
         robot=_robot_dict(sim),
         scene=_plain(scene.data, "scene"),

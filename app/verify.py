@@ -22,10 +22,11 @@ from typing import Any
 import numpy as np
 import yourdfpy
 
+from app.collision import through_joint
 from app.errors import SceneError, SortCellError
 from app.jsonio import read_json, schema_error
 from app.paths import REPO_ROOT, ROBOTS_DIR
-from app.program import ProgramError, load_program
+from app.program import ProgramError, validate_program
 
 SCENE_SCHEMA = Path(__file__).parent / "schemas" / "scene.schema.json"  # the scene file format, sortcell.scene/1
 GRIP_TOL = 2e-3  # m: tool origin to the centre of the cube's top face at a grip and while tracking
@@ -39,6 +40,7 @@ CLEAR_BLOCK = 200_000  # samples x cubes compared at a time by the clearance che
 LIMIT_REL_TOL = 1e-6  # share of a limit that finite differences may exceed it by (float noise)
 LIMIT_ABS_TOL = 1e-9  # rad, rad/s, rad/s^2 (or m ...): absolute slack on the same
 EXIT_VALID, EXIT_INVALID, EXIT_MALFORMED = 0, 1, 2
+CELL_FORMAT = "sortcell.cell/1"  # a cell manifest: several robots' programs (app.verify_cell)
 MODEL_NAME = re.compile(r"[A-Za-z0-9_-]+")  # robot.model: a plain folder name of ROBOTS_DIR
 
 
@@ -290,14 +292,6 @@ def _chain(urdf: yourdfpy.URDF, base_link: str, tool_frame: str, names: list[str
     return chain[::-1]
 
 
-def _rotations(axis: np.ndarray, angle: np.ndarray) -> np.ndarray:
-    """(M, 3, 3) rotations by `angle` (M,) rad about the unit `axis` (3,) (Rodrigues)."""
-    x, y, z = axis / np.linalg.norm(axis)
-    K = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
-    s, c = np.sin(angle)[:, None, None], np.cos(angle)[:, None, None]
-    return np.eye(3) + s * K + (1.0 - c) * (K @ K)
-
-
 class _Replay:
     """The trajectory of a program with FK of its samples and the cell it runs in."""
 
@@ -358,21 +352,10 @@ class _Replay:
         The same chain of URDF joints (as yourdfpy parses them) that `pose` walks one sample at a time,
         composed for every sample in one go; the tests hold it to yourdfpy's own FK.
         """
-        M = len(self.q)
-        T = np.broadcast_to(self.T_world_base, (M, 4, 4)).copy()
+        T = np.broadcast_to(self.T_world_base, (len(self.q), 4, 4)).copy()
         for joint in self.chain:
-            origin = joint.origin if joint.origin is not None else np.eye(4)
-            T = T @ origin
-            if joint.type == "fixed":
-                continue
-            value = self.q[:, self.names.index(joint.name)]
-            axis = np.asarray(joint.axis if joint.axis is not None else [1.0, 0.0, 0.0], dtype=float)
-            motion = np.broadcast_to(np.eye(4), (M, 4, 4)).copy()
-            if joint.type == "prismatic":
-                motion[:, :3, 3] = value[:, None] * axis  # as yourdfpy: the axis is not normalised
-            else:
-                motion[:, :3, :3] = _rotations(axis, value)
-            T = T @ motion
+            value = self.q[:, self.names.index(joint.name)] if joint.type != "fixed" else None
+            T = through_joint(T, joint, value)
         return T[:, :3, 3]
 
     def _pose_at(self, n: int) -> np.ndarray:
@@ -611,6 +594,8 @@ def _check_names(data: dict[str, Any], cell: _Cell) -> list[str]:
     named = [(f"instructions[{k}] ({x['type']})", x) for k, x in enumerate(data["instructions"])]
     named += [(f"events[{k}] ({e['type']} at t={e['t']:.3f} s)", e) for k, e in enumerate(data["events"])]
     named += [(f"summary.skipped[{k}]", s) for k, s in enumerate(data["summary"].get("skipped", []))]
+    taken = data["summary"].get("taken_elsewhere", [])
+    named += [(f"summary.taken_elsewhere[{k}]", s) for k, s in enumerate(taken)]
     for where, node in named:
         if "cube" in node and node["cube"] not in cell.ids:
             lines.append(f"names: {where}: cube {node['cube']!r} is not in the scene")
@@ -709,8 +694,9 @@ def _check_clearance(data: dict[str, Any], rp: _Replay, gripped: dict[int, float
     """The tool never dips below the top face of a cube on the belt while inside that cube's footprint.
 
     A cube rides the belt from t = 0 until it is gripped (its grip sample is the approach's last, the
-    one that meets it: from there on it hangs from the tool) or passes the belt's end. Every sample
-    against every cube at once; one line per cube, at its deepest dip.
+    one that meets it: from there on it hangs from the tool; `gripped` also holds the cubes another
+    robot takes, from their t_grip) or passes the belt's end. Every sample against every cube at once;
+    one line per cube, at its deepest dip.
     """
     cell, t = rp.cell, rp.t
     if not len(cell.ids):
@@ -744,6 +730,58 @@ def _check_clearance(data: dict[str, Any], rp: _Replay, gripped: dict[int, float
             f"cube {cell.ids[i]}, inside its footprint (max {CLEAR_TOL * 1e3:g} mm)"
         )
     return lines
+
+
+# ------------------------------------------------------------------------------------ taken elsewhere
+def _taken_elsewhere(data: dict[str, Any], cell: _Cell) -> dict[int, tuple[str, float]]:
+    """Cube index -> (robot, t_grip) of summary.taken_elsewhere: cubes another robot of the cell grips."""
+    taken: dict[int, tuple[str, float]] = {}
+    for entry in data["summary"].get("taken_elsewhere", []):
+        i = cell.index(entry["cube"])
+        if i is not None and i not in taken:
+            taken[i] = (entry["robot"], float(entry["t_grip"]))
+    return taken
+
+
+def _check_taken(data: dict[str, Any], cell: _Cell, gripped: dict[int, float]) -> list[str]:
+    """A cube another robot takes at t_grip: this program never grips it nor starts an approach onto it then.
+
+    Listed once, by another robot than this program's own (the scene's robot.id, when it has one).
+    """
+    lines: list[str] = []
+    own = data["scene"]["robot"].get("id")
+    seen: set[str] = set()
+    approaches = _approaches(data)
+    for k, entry in enumerate(data["summary"].get("taken_elsewhere", [])):
+        cid, robot, tg = entry["cube"], entry["robot"], float(entry["t_grip"])
+        where = f"summary.taken_elsewhere[{k}] ({cid} by {robot} at t={tg:.3f} s)"
+        if cid in seen:
+            lines.append(f"taken: {where}: {cid} is listed a second time")
+            continue
+        seen.add(cid)
+        if own is not None and robot == own:
+            lines.append(f"taken: {where}: {robot} is this program's own robot")
+        i = cell.index(cid)
+        if i is None:
+            continue  # reported by _check_names
+        if i in gripped:
+            lines.append(f"taken: {where}: this program grips {cid} too, at t={gripped[i]:.3f} s")
+        for n, t_start in approaches.get(cid, []):
+            if t_start >= tg - TIME_TOL:
+                lines.append(
+                    f"taken: {where}: instructions[{n}] starts an approach onto {cid} at t={t_start:.3f} s, "
+                    f"after {robot} gripped it"
+                )
+    return lines
+
+
+def _approaches(data: dict[str, Any]) -> dict[str, list[tuple[int, float]]]:
+    """Cube id -> (instruction index, start time s) of every MoveL approach onto it."""
+    out: dict[str, list[tuple[int, float]]] = {}
+    for n, ins in enumerate(data["instructions"]):
+        if ins["type"] == "MoveL" and ins.get("phase") == "approach" and "cube" in ins:
+            out.setdefault(ins["cube"], []).append((n, float(ins["t"])))
+    return out
 
 
 # -------------------------------------------------------------------------------------------- summary
@@ -827,7 +865,11 @@ def verify_program(
     lines += _check_event_instructions(data)
     event_lines, sorted_cubes, gripped = _check_events(data, rp)
     lines += event_lines
-    lines += _check_clearance(data, rp, gripped)
+    off_belt = dict(gripped)
+    for i, (_, t_grip) in _taken_elsewhere(data, cell).items():  # leaves the belt when the other robot grips it
+        off_belt[i] = min(off_belt.get(i, math.inf), t_grip)
+    lines += _check_taken(data, cell, gripped)
+    lines += _check_clearance(data, rp, off_belt)
     lines += _check_summary(data, cell, sorted_cubes, gripped)
     return lines
 
@@ -835,11 +877,21 @@ def verify_program(
 def verify_file(path: str | Path, *, scene: str | Path | None = None) -> tuple[int, list[str]]:
     """Verify a program file, against the real scene file `scene` if given; (exit code, lines) for the CLI.
 
+    A cell manifest (format sortcell.cell/1) is verified as a whole by `app.verify_cell.verify_cell_file`.
+
     0: valid, no lines. 1: one line per failed check. 2: the program or the scene file is unreadable,
     malformed or cannot be replayed; one line naming the file and the field.
     """
     try:
-        data = load_program(path)
+        raw = read_json(path, ProgramError)
+        if isinstance(raw, dict) and raw.get("format") == CELL_FORMAT:
+            if scene is not None:
+                raise ProgramError(f"--scene: a cell manifest ({path}) carries its own scene; give no --scene")
+            from app.verify_cell import verify_cell_file  # it builds on this module
+
+            return verify_cell_file(path, raw)
+        validate_program(raw, source=str(path))
+        data = raw
         reference = read_json(scene, SceneError) if scene is not None else None
         lines = verify_program(data, source=str(path), reference=reference, reference_source=str(scene))
     except SortCellError as exc:

@@ -1,0 +1,341 @@
+"""Independent check of a cell of several robots (sortcell.cell/1): each program alone, then across them.
+
+A line with one to four robots along a belt writes one sortcell.program/1 per robot and a manifest,
+cell.json, naming the several-robot scene, each robot's program file and the totals. Each program is
+valid alone (app.verify replays it); what only the cell as a whole can show is checked here: every
+program runs in the projection of the cell's scene for its robot, no cube is gripped by two robots
+nor approached after another robot took it, each program's summary.taken_elsewhere is exactly the
+others' grips, no two robots' bodies come within the clearance (coal, by app.collision, on a common
+time grid: a robot holds its last pose after its program ends), and the totals add up. Like
+app.verify, nothing here shares code with the planner's model of the world.
+"""
+
+from __future__ import annotations
+
+import copy
+import re
+from pathlib import Path, PurePosixPath
+from typing import Any
+
+import numpy as np
+
+from app.collision import CLEARANCE_M, Body, min_distance
+from app.errors import SortCellError
+from app.jsonio import read_json, schema_error
+from app.program import ProgramError, load_program
+from app.verify import (
+    CELL_FORMAT,
+    EXIT_INVALID,
+    EXIT_MALFORMED,
+    EXIT_VALID,
+    TIME_TOL,
+    _load_model,
+    _read_cell,
+    _scene_difference,
+    verify_program,
+)
+
+CELL_SCHEMA = Path(__file__).parent / "schemas" / "cell.schema.json"
+ROBOT_ID = re.compile(r"[A-Za-z0-9_-]{1,32}")
+MAX_ROBOTS = 4
+CLEARANCE_TOL = 1e-9  # m: float slack on the clearance
+EXACT_BELOW_M = 0.05  # m: robot distances are exact below this (the closest approach is named when under it)
+VALUE_TOL = 1e-9  # points: a manifest's value against its programs' summaries
+DT_TOL = 1e-12  # s: programs of one cell share their trajectory's dt
+
+
+class CellError(SortCellError):
+    """A cell manifest or a several-robot scene is malformed (names the file and the field)."""
+
+
+# ------------------------------------------------------------------------------------------- scene
+def _robots_of(scene: Any, source: str) -> list[dict[str, Any]]:
+    """The robots of a several-robot scene, checked for what a projection needs (ids unique, 1 to 4)."""
+    robots = scene.get("robots") if isinstance(scene, dict) else None
+    if not isinstance(robots, list) or not 1 <= len(robots) <= MAX_ROBOTS:
+        raise CellError(f"{source}: robots: must be a list of 1 to {MAX_ROBOTS} robots")
+    seen: set[str] = set()
+    for k, rob in enumerate(robots):
+        if not isinstance(rob, dict):
+            raise CellError(f"{source}: robots[{k}]: must be an object")
+        rid = rob.get("id")
+        if not isinstance(rid, str) or not ROBOT_ID.fullmatch(rid):
+            raise CellError(f"{source}: robots[{k}].id: must be 1 to 32 letters, digits, _ or -, got {rid!r}")
+        if rid in seen:
+            raise CellError(f"{source}: robots[{k}].id: duplicate robot id {rid!r}")
+        seen.add(rid)
+        for key in ("model", "base_xyz", "base_yaw", "bins"):
+            if key not in rob:
+                raise CellError(f"{source}: robots[{k}].{key}: missing")
+    return robots
+
+
+def projection(scene: dict[str, Any], robot_id: str) -> dict[str, Any]:
+    """The single-robot scene robot `robot_id`'s program embeds: the cell's scene with "robots" replaced.
+
+    The same dict without "robots", with "robot": {"id", "model", "base_xyz", "base_yaw"} and "bins":
+    that robot's bins. A deep copy.
+    """
+    robots = {r["id"]: r for r in _robots_of(scene, "scene")}
+    if robot_id not in robots:
+        raise CellError(f"scene: robots: no robot {robot_id!r}")
+    rob = robots[robot_id]
+    out = {k: copy.deepcopy(v) for k, v in scene.items() if k != "robots"}
+    out["robot"] = {k: copy.deepcopy(rob[k]) for k in ("id", "model", "base_xyz", "base_yaw")}
+    out["bins"] = copy.deepcopy(rob["bins"])
+    return out
+
+
+# ------------------------------------------------------------------------------------ across programs
+def _grips(data: dict[str, Any]) -> dict[str, float]:
+    """Cube id -> time (s) of the program's first grip of it."""
+    out: dict[str, float] = {}
+    for e in data["events"]:
+        if e["type"] == "grip":
+            out.setdefault(e["cube"], float(e["t"]))
+    return out
+
+
+def _approach_starts(data: dict[str, Any]) -> dict[str, list[float]]:
+    """Cube id -> start times (s) of the program's MoveL approaches onto it."""
+    out: dict[str, list[float]] = {}
+    for ins in data["instructions"]:
+        if ins["type"] == "MoveL" and ins.get("phase") == "approach" and "cube" in ins:
+            out.setdefault(ins["cube"], []).append(float(ins["t"]))
+    return out
+
+
+def _check_projections(scene: dict[str, Any], programs: dict[str, dict[str, Any]]) -> list[str]:
+    """Each program's scene is the projection of the cell's scene for its robot (placement, bins, belt, cubes)."""
+    lines = []
+    for rid, data in programs.items():
+        mine = data["scene"]
+        real = projection(scene, rid)
+        theirs = _read_cell(real, f"scene (projection for {rid})", CellError)
+        difference = _scene_difference(_read_cell(mine, f"{rid}: scene", ProgramError), theirs, "the cell's scene")
+        if difference:
+            lines.append(f"{rid}: {difference}")
+        if mine["robot"].get("id") != rid:
+            lines.append(f"{rid}: scene: robot.id is {mine['robot'].get('id')!r}, not {rid!r}")
+        for where, model in (
+            ("scene: robot.model", mine["robot"]["model"]),
+            ("robot.model", data["robot"]["model"]),
+        ):
+            if model != real["robot"]["model"]:
+                lines.append(
+                    f"{rid}: {where} is {model!r}, but the cell's robot {rid} is {real['robot']['model']!r}"
+                )
+    return lines
+
+
+def _check_claims(programs: dict[str, dict[str, Any]]) -> list[str]:
+    """No cube gripped twice nor approached after another robot gripped it; taken_elsewhere: the others' grips."""
+    lines = []
+    grips = {rid: _grips(data) for rid, data in programs.items()}
+    ids = list(programs)
+    for n, r1 in enumerate(ids):
+        for r2 in ids[n + 1 :]:
+            for cube in sorted(grips[r1].keys() & grips[r2].keys()):
+                lines.append(
+                    f"cell: {cube} is gripped by {r1} at t={grips[r1][cube]:.3f} s and by {r2} at "
+                    f"t={grips[r2][cube]:.3f} s"
+                )
+    for rid, data in programs.items():
+        starts = _approach_starts(data)
+        for other in ids:
+            if other == rid:
+                continue
+            for cube, t_grip in grips[other].items():
+                late = [t for t in starts.get(cube, []) if t >= t_grip - TIME_TOL]
+                if late:
+                    lines.append(
+                        f"cell: {rid} starts an approach onto {cube} at t={late[0]:.3f} s, after {other} "
+                        f"gripped it at t={t_grip:.3f} s"
+                    )
+        expected = {(cube, other): t for other in ids if other != rid for cube, t in grips[other].items()}
+        listed: dict[tuple[str, str], float] = {}
+        for entry in data["summary"].get("taken_elsewhere", []):
+            listed.setdefault((entry["cube"], entry["robot"]), float(entry["t_grip"]))
+        for (cube, other), t in sorted(expected.items()):
+            if (cube, other) not in listed:
+                lines.append(
+                    f"cell: {rid}: summary.taken_elsewhere misses {cube}, gripped by {other} at t={t:.3f} s"
+                )
+            elif abs(listed[(cube, other)] - t) > TIME_TOL:
+                lines.append(
+                    f"cell: {rid}: summary.taken_elsewhere has {other} grip {cube} at "
+                    f"t={listed[(cube, other)]:.3f} s, but {other} grips it at t={t:.3f} s"
+                )
+        for cube, other in sorted(listed.keys() - expected.keys()):
+            lines.append(f"cell: {rid}: summary.taken_elsewhere says {other} grips {cube}, but {other} never does")
+    return lines
+
+
+def _bodies(scene: dict[str, Any], programs: dict[str, dict[str, Any]]) -> dict[str, Body]:
+    """Each robot's collision body: its model's URDF, at the cell's placement, in its program's joint order."""
+    placed = {r["id"]: r for r in _robots_of(scene, "scene")}
+    bodies = {}
+    for rid, data in programs.items():
+        _, urdf = _load_model(data["robot"], rid)
+        rob = placed[rid]
+        bodies[rid] = Body(
+            urdf,
+            base_xyz=[float(x) for x in rob["base_xyz"]],
+            base_yaw=float(rob["base_yaw"]),
+            joint_names=data["robot"]["joint_names"],
+            name=rid,
+        )
+    return bodies
+
+
+def _check_collisions(scene: dict[str, Any], programs: dict[str, dict[str, Any]], clearance_m: float) -> list[str]:
+    """For every pair of robots, on the common time grid, min body distance >= clearance_m (one line per pair)."""
+    dts = {rid: float(data["trajectory"]["dt"]) for rid, data in programs.items()}
+    if max(dts.values()) - min(dts.values()) > DT_TOL:
+        shown = ", ".join(f"{rid} {dt:g} s" for rid, dt in dts.items())
+        return [f"collision: the programs sample their trajectories at different dt ({shown}): cannot compare"]
+    dt = next(iter(dts.values()))
+    bodies = _bodies(scene, programs)
+    n_samples = max(len(data["trajectory"]["q"]) for data in programs.values())
+    q: dict[str, np.ndarray] = {}
+    for rid, data in programs.items():
+        own = np.asarray(data["trajectory"]["q"], dtype=float)
+        q[rid] = np.concatenate([own, np.repeat(own[-1:], n_samples - len(own), axis=0)])  # holds its last pose
+    lines = []
+    ids = list(programs)
+    for n, r1 in enumerate(ids):
+        for r2 in ids[n + 1 :]:
+            d, (shape_1, shape_2) = min_distance(
+                bodies[r1], q[r1], bodies[r2], q[r2], exact_below=max(EXACT_BELOW_M, 2 * clearance_m)
+            )
+            m = int(np.argmin(d))
+            if d[m] < clearance_m - CLEARANCE_TOL:
+                lines.append(
+                    f"collision: {r1} and {r2} come {d[m] * 1e3:.1f} mm apart at t={m * dt:.2f} s ({shape_1} of "
+                    f"{r1}, {shape_2} of {r2}; min {clearance_m * 1e3:g} mm)"
+                )
+    return lines
+
+
+def check_cell_programs(
+    scene_dict: dict[str, Any], programs: dict[str, dict[str, Any]], *, clearance_m: float = CLEARANCE_M
+) -> list[str]:
+    """Failures across the programs of a cell, one line each; [] when they agree and keep apart.
+
+    `scene_dict` is the several-robot scene (sortcell.scene/2 with "robots"); `programs` maps each of
+    its robot ids to that robot's program (a dict as `Program.to_dict` gives, or a validated file). Checks
+    the projections, the claims (no cube gripped twice, no approach onto a cube another robot already
+    took, taken_elsewhere exact) and the clearance between every pair of robots; not each program
+    alone (`app.verify.verify_program` does that). Raises CellError when the scene or the ids are
+    malformed, ProgramError when a program's robot model cannot be read.
+    """
+    robots = _robots_of(scene_dict, "scene")
+    ids = [r["id"] for r in robots]
+    if sorted(programs) != sorted(ids):
+        raise CellError(f"programs: robots {sorted(programs)} are not the scene's robots {sorted(ids)}")
+    programs = {rid: programs[rid] for rid in ids}  # in the scene's order: lines come out in a fixed order
+    lines = _check_projections(scene_dict, programs)
+    lines += _check_claims(programs)
+    lines += _check_collisions(scene_dict, programs, clearance_m)
+    return lines
+
+
+# ---------------------------------------------------------------------------------------- manifest
+def _program_path(folder: Path, given: str, field: str, source: str) -> Path:
+    """A manifest's program path, relative to its folder: absolute paths and `..` are refused."""
+    rel = PurePosixPath(given)
+    if rel.is_absolute() or "\\" in given or ".." in rel.parts or not rel.parts:
+        raise CellError(
+            f"{source}: {field}: {given!r} must be a path inside the manifest's folder (no /, .. or \\)"
+        )
+    return folder / Path(*rel.parts)
+
+
+def _check_totals(manifest: dict[str, Any], programs: dict[str, dict[str, Any]]) -> list[str]:
+    """Per robot picked/value are its program's summary; the totals are their sums."""
+    lines = []
+    picked_sum, value_sum = 0, 0.0
+    for k, entry in enumerate(manifest["robots"]):
+        summary = programs[entry["id"]]["summary"]
+        picked, value = len(summary["picked"]), float(summary["total_value"])
+        if entry["picked"] != picked:
+            lines.append(
+                f"cell: robots[{k}] ({entry['id']}).picked is {entry['picked']}, but its program picks {picked}"
+            )
+        if abs(entry["value"] - value) > VALUE_TOL:
+            lines.append(
+                f"cell: robots[{k}] ({entry['id']}).value is {entry['value']:g}, but its program's is {value:g}"
+            )
+        picked_sum += entry["picked"]
+        value_sum += entry["value"]
+    totals = manifest["totals"]
+    if totals["picked"] != picked_sum:
+        lines.append(f"cell: totals.picked is {totals['picked']}, but the robots' picked add up to {picked_sum}")
+    if abs(totals["value"] - value_sum) > VALUE_TOL:
+        lines.append(f"cell: totals.value is {totals['value']:g}, but the robots' values add up to {value_sum:g}")
+    return lines
+
+
+def verify_cell_file(path: str | Path, manifest: Any = None) -> tuple[int, list[str]]:
+    """Verify a cell manifest (sortcell.cell/1) and every program it lists; (exit code, lines) for the CLI.
+
+    `manifest` is the file's parsed JSON when the caller has read it already. 0: valid. 1: one line per
+    failed check, a program's own failures prefixed with its robot id. 2: the manifest, a program or
+    a robot model is unreadable or malformed; one line naming the file and the field.
+    """
+    path = Path(path)
+    source = str(path)
+    try:
+        if manifest is None:
+            manifest = read_json(path, CellError)
+        problem = schema_error(CELL_SCHEMA, manifest)
+        if problem:
+            raise CellError(f"{source}: {problem}")
+        robots = _robots_of(manifest["scene"], f"{source}: scene")
+        ids = [entry["id"] for entry in manifest["robots"]]
+        for k, rid in enumerate(ids):
+            if rid in ids[:k]:
+                raise CellError(f"{source}: robots[{k}].id: duplicate robot id {rid!r}")
+        if ids != [r["id"] for r in robots]:
+            raise CellError(f"{source}: robots: ids {ids} are not the scene's robots {[r['id'] for r in robots]}")
+        folder = path.parent
+        files = {
+            entry["id"]: _program_path(folder, entry["program"], f"robots[{k}].program", source)
+            for k, entry in enumerate(manifest["robots"])
+        }
+        programs = {rid: load_program(file) for rid, file in files.items()}
+        lines: list[str] = []
+        for rid, file in files.items():
+            lines += [f"{rid}: {line}" for line in verify_program(programs[rid], source=str(file))]
+        lines += _check_same_programs(files)
+        clearance = float(manifest["clearance_m"])
+        if clearance < CLEARANCE_M - CLEARANCE_TOL:
+            lines.append(
+                f"cell: clearance_m is {clearance * 1e3:g} mm, below the {CLEARANCE_M * 1e3:g} mm robots keep"
+            )
+        lines += check_cell_programs(manifest["scene"], programs, clearance_m=max(clearance, CLEARANCE_M))
+        lines += _check_totals(manifest, programs)
+    except SortCellError as exc:
+        return EXIT_MALFORMED, [" ".join(str(exc).split())]
+    return (EXIT_INVALID if lines else EXIT_VALID), lines
+
+
+def _check_same_programs(files: dict[str, Path]) -> list[str]:
+    """Two robots never share a program: not the same file, nor two files of identical content."""
+    lines = []
+    ids = list(files)
+    texts = {rid: files[rid].read_bytes() for rid in ids}
+    for n, r1 in enumerate(ids):
+        for r2 in ids[n + 1 :]:
+            if files[r1].resolve() == files[r2].resolve():
+                lines.append(f"cell: {r1} and {r2} list the same program file {files[r1].name}")
+            elif texts[r1] == texts[r2]:
+                lines.append(
+                    f"cell: {r1} and {r2} list programs of identical content ({files[r1].name}, {files[r2].name})"
+                )
+    return lines
+
+
+def is_cell_manifest(data: Any) -> bool:
+    """True when parsed JSON names the cell manifest format."""
+    return isinstance(data, dict) and data.get("format") == CELL_FORMAT

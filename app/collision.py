@@ -28,6 +28,7 @@ import yourdfpy
 from app.errors import SortCellError
 
 CLEARANCE_M = 0.010  # m: robots never come closer than this to each other
+PREFILTER_BLOCK = 2048  # samples whose shape-pair bounds are computed at a time (bounded memory)
 _JOINT_TYPES = ("fixed", "revolute", "continuous", "prismatic")
 
 
@@ -224,37 +225,63 @@ class Body:
         T_link = np.stack([links[s.link] for s in self.link_shapes], axis=1)  # (M, S, 4, 4)
         return T_link @ self._T_link_shape[None]
 
-    def spheres(self, T_world_shapes: np.ndarray) -> np.ndarray:
-        """(M, S, 3) m world centres of the shapes' bounding spheres (radii: `radii`)."""
-        return np.einsum("msij,sj->msi", T_world_shapes[..., :3, :3], self._centers) + T_world_shapes[..., :3, 3]
+    def _posed(self, q: np.ndarray) -> _Posed:
+        """The shapes at joint samples q (M, n): their links' poses and bounding spheres, shape poses on demand."""
+        links = self.link_poses(q)
+        names = list(dict.fromkeys(s.link for s in self.link_shapes))
+        M = len(next(iter(links.values())))
+        T_links = np.stack([links[n] for n in names], axis=1) if names else np.zeros((M, 0, 4, 4))
+        link_of = np.array([names.index(s.link) for s in self.link_shapes], dtype=int)
+        centres = np.empty((M, len(self.link_shapes), 3))
+        for k, (shape, li) in enumerate(zip(self.link_shapes, link_of.tolist(), strict=True)):
+            c_link = shape.T_link_shape[:3, :3] @ shape.center_shape + shape.T_link_shape[:3, 3]
+            centres[:, k] = T_links[:, li, :3, :3] @ c_link + T_links[:, li, :3, 3]
+        return _Posed(
+            geoms=[s.geometry for s in self.link_shapes],
+            T_links=T_links,
+            link_of=link_of,
+            T_link_shape=self._T_link_shape,
+            centres=centres,
+            radii=self.radii,
+        )
+
+
+@dataclass(frozen=True, kw_only=True)
+class _Posed:
+    """A set of shapes at M samples: link poses (M, L, 4, 4), each shape's link and pose on it, spheres."""
+
+    geoms: list[Any]
+    T_links: np.ndarray  # (M, L, 4, 4) world
+    link_of: np.ndarray  # (S,) index into T_links' links
+    T_link_shape: np.ndarray  # (S, 4, 4)
+    centres: np.ndarray  # (M, S, 3) m world bounding sphere centres
+    radii: np.ndarray  # (S,) m
+
+    def T(self, m: np.ndarray, s: np.ndarray) -> np.ndarray:
+        """(K, 4, 4) world pose of shape s[k] at sample m[k]."""
+        return self.T_links[m, self.link_of[s]] @ self.T_link_shape[s]
 
 
 # --------------------------------------------------------------------------------------------- distances
-def _nearest(
-    geoms_a: Sequence[Any],
-    T_a: np.ndarray,
-    c_a: np.ndarray,
-    r_a: np.ndarray,
-    geoms_b: Sequence[Any],
-    T_b: np.ndarray,
-    c_b: np.ndarray,
-    r_b: np.ndarray,
-    exact_below: float,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _nearest(a: _Posed, b: _Posed, exact_below: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per sample the signed distance (M,) m between the nearest shapes of two sets, and their indices.
 
-    T_a (M, A, 4, 4), c_a (M, A, 3) sphere centres, r_a (A,); the same for b. Each pair's bounding
-    spheres bound its distance from below; per sample, pairs are asked of coal in order of that bound
-    until the next bound is no smaller than the best distance found (or than `exact_below`), so the
-    answer is exact wherever it is below `exact_below` and elsewhere a lower bound no smaller than it.
+    Each pair's bounding spheres bound its distance from below; per sample, pairs are asked of coal
+    in order of that bound until the next bound is no smaller than the best distance found (or than
+    `exact_below`), so the answer is exact wherever it is below `exact_below` and elsewhere a lower
+    bound no smaller than it.
     """
-    M, A, B = len(T_a), T_a.shape[1], T_b.shape[1]
+    M, A, B = len(a.centres), len(a.radii), len(b.radii)
     d = np.full(M, math.inf)
     ia, ib = np.zeros(M, dtype=int), np.zeros(M, dtype=int)
     if not (M and A and B):
         return d, ia, ib
-    centre_gap = np.linalg.norm(c_a[:, :, None, :] - c_b[:, None, :, :], axis=-1)  # (M, A, B)
-    lower = (centre_gap - r_a[None, :, None] - r_b[None, None, :]).reshape(M, A * B)
+    lower = np.empty((M, A * B))  # each pair's sphere bound, in blocks of samples: bounded memory
+    radii = (a.radii[:, None] + b.radii[None, :]).reshape(A * B)
+    for m0 in range(0, M, PREFILTER_BLOCK):
+        block = slice(m0, m0 + PREFILTER_BLOCK)
+        gap = a.centres[block, :, None, :] - b.centres[block, None, :, :]
+        lower[block] = np.sqrt(np.einsum("mabk,mabk->mab", gap, gap)).reshape(-1, A * B) - radii
     nearest_bound = np.argmin(lower, axis=1)
     ia[:], ib[:] = np.divmod(nearest_bound, B)
     d[:] = lower[np.arange(M), nearest_bound]  # a lower bound, replaced below wherever it is under exact_below
@@ -262,17 +289,17 @@ def _nearest(
     order = np.argsort(lower[rows], axis=1, kind="stable")
     sorted_lower = np.take_along_axis(lower[rows], order, axis=1)
     best = np.full(len(rows), math.inf)  # the nearest exact distance found so far, per row
-    computers = [[coal.ComputeDistance(ga, gb) for gb in geoms_b] for ga in geoms_a]
+    computers = [[coal.ComputeDistance(ga, gb) for gb in b.geoms] for ga in a.geoms]
     request, result = coal.DistanceRequest(), coal.DistanceResult()
     identity, tf = coal.Transform3s(), coal.Transform3s()
-    T_a_inv = np.linalg.inv(T_a[rows])
     for rank in range(A * B):
         todo = np.flatnonzero(sorted_lower[:, rank] < np.minimum(best, exact_below))
         if not len(todo):
             break
         i_all, j_all = np.divmod(order[todo, rank], B)
         m_all = rows[todo]
-        T_rel = T_a_inv[todo, i_all] @ T_b[m_all, j_all]  # shape b in shape a's frame: one transform per call
+        # shape b in shape a's frame: one transform to hand to coal per pair
+        T_rel = np.linalg.inv(a.T(m_all, i_all)) @ b.T(m_all, j_all)
         R_rel, p_rel = np.ascontiguousarray(T_rel[:, :3, :3]), np.ascontiguousarray(T_rel[:, :3, 3])
         found = np.empty(len(todo))
         for k, (i, j) in enumerate(zip(i_all.tolist(), j_all.tolist(), strict=True)):
@@ -292,11 +319,6 @@ def _nearest(
     return d, ia, ib
 
 
-def _samples(body: Body, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    T = body.poses(q)
-    return T, body.spheres(T)
-
-
 def min_distance(
     a: Body, q_a: np.ndarray, b: Body, q_b: np.ndarray, *, exact_below: float = math.inf
 ) -> tuple[np.ndarray, tuple[str, str]]:
@@ -310,10 +332,7 @@ def min_distance(
     q_a, q_b = a._q(q_a), b._q(q_b)
     if len(q_a) != len(q_b):
         raise CollisionError(f"q_b: {len(q_b)} samples for the {len(q_a)} of q_a")
-    T_a, c_a = _samples(a, q_a)
-    T_b, c_b = _samples(b, q_b)
-    geoms_a, geoms_b = [s.geometry for s in a.link_shapes], [s.geometry for s in b.link_shapes]
-    d, ia, ib = _nearest(geoms_a, T_a, c_a, a.radii, geoms_b, T_b, c_b, b.radii, exact_below)
+    d, ia, ib = _nearest(a._posed(q_a), b._posed(q_b), exact_below)
     if not len(d) or not a.link_shapes or not b.link_shapes:
         return d, ("", "")
     m = int(np.argmin(d))
@@ -343,19 +362,16 @@ def distance_to_box(
     if center.shape != (3,):
         raise CollisionError(f"center_xyz: must be three numbers, got {list(center_xyz)}")
     q = body._q(q)
-    T_a, c_a = _samples(body, q)
     M = len(q)
     T_box = np.broadcast_to(np.eye(4), (M, 1, 4, 4)).copy()
     T_box[:, 0, :3, 3] = center
-    d, _, _ = _nearest(
-        [s.geometry for s in body.link_shapes],
-        T_a,
-        c_a,
-        body.radii,
-        [coal.Box(*size)],
-        T_box,
-        T_box[:, :, :3, 3],
-        np.array([float(np.linalg.norm(size) / 2)]),
-        math.inf,
+    box = _Posed(
+        geoms=[coal.Box(*size)],
+        T_links=T_box,
+        link_of=np.zeros(1, dtype=int),
+        T_link_shape=np.eye(4)[None],
+        centres=T_box[:, :, :3, 3],
+        radii=np.array([float(np.linalg.norm(size) / 2)]),
     )
+    d, _, _ = _nearest(body._posed(q), box, math.inf)
     return d

@@ -62,7 +62,16 @@ def _load(scene_path: str, robot: str | None):
 
     _check_robot(robot)
     scene = load_scene(scene_path)
+    _one_robot(scene, scene_path)
     return scene.with_robot(robot) if robot else scene
+
+
+def _one_robot(scene, scene_path: str) -> None:
+    if len(scene.robots) > 1:
+        raise SortCellError(
+            f"{scene_path}: holds {len(scene.robots)} robots ({', '.join(scene.robot_ids)}): a several-robot "
+            "cell runs as a line (sortcell line --scene ...)"
+        )
 
 
 def cmd_scene(args: argparse.Namespace) -> int:
@@ -184,6 +193,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
             raise PlannerError(f"--planners: unknown planner {p!r} (known: {', '.join(PLANNER_NAMES)})")
     if args.scenes:
         scenes = [load_scene(f) for f in args.scenes]
+        for f, sc in zip(args.scenes, scenes, strict=True):
+            _one_robot(sc, f)
         if args.robot:
             scenes = [s.with_robot(args.robot) for s in scenes]
     else:

@@ -13,7 +13,8 @@ from __future__ import annotations
 
 import copy
 import math
-from dataclasses import dataclass
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -70,10 +71,31 @@ class Material:
 
 
 @dataclass(frozen=True, kw_only=True)
+class Bin:
+    material: str
+    center_xyz: np.ndarray  # (3,) m, world: centre of the box
+    size_xyz: np.ndarray  # (3,) m
+
+    @property
+    def top_z(self) -> float:
+        return float(self.center_xyz[2] + self.size_xyz[2] / 2)
+
+
+@dataclass(frozen=True, kw_only=True)
 class RobotPlacement:
+    """One robot of the cell: its model, where its base stands, and its own bins (one per material)."""
+
+    id: str  # "r1" for the robot of a single-robot scene
     model: str
     base_xyz: np.ndarray  # (3,) m, world
     base_yaw: float  # rad about world z
+    bins: tuple[Bin, ...]
+
+    def bin_index(self, material: str) -> int:
+        for b, bn in enumerate(self.bins):
+            if bn.material == material:
+                return b
+        raise SceneError(f"robot {self.id}: no bin for material {material!r}")
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -109,17 +131,6 @@ class Conveyor:
 
 
 @dataclass(frozen=True, kw_only=True)
-class Bin:
-    material: str
-    center_xyz: np.ndarray  # (3,) m, world: centre of the box
-    size_xyz: np.ndarray  # (3,) m
-
-    @property
-    def top_z(self) -> float:
-        return float(self.center_xyz[2] + self.size_xyz[2] / 2)
-
-
-@dataclass(frozen=True, kw_only=True)
 class Cube:
     id: str
     material: str
@@ -150,20 +161,71 @@ class Scene:
     """A validated cell. `data` is the scene exactly as its file has it (for export).
 
     A sortcell.scene/2 scene may carry a feed (then cubes may be empty) and a camera; its cubes may
-    lie upstream of the belt start at t = 0 (they arrive later, on the same motion law).
+    lie upstream of the belt start at t = 0 (they arrive later, on the same motion law), and it may
+    hold one to four robots along the belt (`robots`), each with its own bins. `robot` and `bins` are
+    the first robot's: the whole cell of a single-robot scene, one robot's part of a line's
+    (`for_robot` gives the single-robot scene of each robot, which is what its problem and program use).
     """
 
     name: str
     source: str
-    robot: RobotPlacement
+    robots: tuple[RobotPlacement, ...]
     conveyor: Conveyor
     materials: dict[str, Material]
-    bins: tuple[Bin, ...]
     cubes: tuple[Cube, ...]
     data: dict[str, Any]
     format: str = "sortcell.scene/1"
     feed: Feed | None = None
     camera: Camera | None = None
+
+    @property
+    def robot(self) -> RobotPlacement:
+        return self.robots[0]
+
+    @property
+    def bins(self) -> tuple[Bin, ...]:
+        return self.robots[0].bins
+
+    @property
+    def robot_ids(self) -> tuple[str, ...]:
+        return tuple(r.id for r in self.robots)
+
+    def for_robot(self, robot_id: str) -> Scene:
+        """The single-robot scene of one robot of the cell: its placement and bins, every cube, belt and feed.
+
+        Its `data` is a sortcell.scene/2 file with `robot` (carrying the id) and `bins`: the scene a
+        robot's program embeds, valid on its own.
+        """
+        for r in self.robots:
+            if r.id == robot_id:
+                break
+        else:
+            raise SceneError(f"{self.source}: no robot with id {robot_id!r} (robots: {', '.join(self.robot_ids)})")
+        if len(self.robots) == 1:
+            return self
+        data = copy.deepcopy(self.data)
+        entry = next(e for e in data.pop("robots") if e["id"] == robot_id)
+        data["robot"] = {"id": entry["id"], "model": r.model, "base_xyz": entry["base_xyz"],
+                         "base_yaw": entry["base_yaw"]}  # fmt: skip
+        data["bins"] = entry["bins"]
+        keys = ["format", "name", "description", "robot", "conveyor", "materials", "bins"]
+        data = {k: data[k] for k in keys if k in data} | {k: v for k, v in data.items() if k not in keys}
+        return replace(self, robots=(r,), data=data)
+
+    def with_robots(self, robot_ids: Sequence[str]) -> Scene:
+        """The same line with only these robots (in the scene's order): what a subset of them sorts."""
+        unknown = [rid for rid in robot_ids if rid not in self.robot_ids]
+        if unknown:
+            raise SceneError(
+                f"--robots: no robot {unknown[0]!r} in {self.source} (robots: {', '.join(self.robot_ids)})"
+            )
+        if not robot_ids:
+            raise SceneError("--robots: name at least one robot")
+        if len(self.robots) == 1:
+            return self
+        data = copy.deepcopy(self.data)
+        data["robots"] = [e for e in data["robots"] if e["id"] in set(robot_ids)]
+        return scene_from_dict(data, source=self.source)
 
     def cube_index(self, cube_id: str) -> int:
         for i, c in enumerate(self.cubes):
@@ -172,6 +234,7 @@ class Scene:
         raise SceneError(f"{self.source}: no cube with id {cube_id!r}")
 
     def bin_index(self, material: str) -> int:
+        """Index of the first robot's bin for `material` (the bin of a single-robot scene)."""
         for b, bn in enumerate(self.bins):
             if bn.material == material:
                 return b
@@ -238,6 +301,9 @@ class Scene:
         return scene_from_dict(data, source=self.source)
 
     def with_robot(self, model: str) -> Scene:
+        """The same single-robot cell with another robot model."""
+        if len(self.robots) > 1:
+            raise SceneError(f"{self.source}: robots: a several-robot line names each robot's model in the file")
         data = copy.deepcopy(self.data)
         data["robot"]["model"] = model
         return scene_from_dict(data, source=self.source)
@@ -273,15 +339,29 @@ def scene_from_dict(data: Any, *, source: str = "<scene>", relative_to: Path | N
     elif "feed" not in data and "cubes" not in data:
         raise SceneError(f"{where}: cubes: a scene needs cubes or a feed")
 
-    rob = data["robot"]
-    try:
-        robot_dir = resolve_robot_dir(rob["model"], relative_to=relative_to)
-    except RobotError as exc:
-        raise SceneError(f"{where}: robot.model: {exc}") from None
-    model = rob["model"] if robot_dir == ROBOTS_DIR / rob["model"] else str(robot_dir)
-    robot = RobotPlacement(
-        model=model, base_xyz=np.asarray(rob["base_xyz"], float), base_yaw=float(rob["base_yaw"])
-    )
+    several = "robots" in data
+    if several and version == "sortcell.scene/1":
+        raise SceneError(f"{where}: robots: a sortcell.scene/1 file has one robot (use sortcell.scene/2)")
+    if several:
+        for extra in ("robot", "bins"):
+            if extra in data:
+                raise SceneError(
+                    f"{where}: {extra}: a scene with robots gives each its placement and bins, not {extra}"
+                )
+        entries = [(f"robots[{n}]", e, e["bins"], f"robots[{n}].bins") for n, e in enumerate(data["robots"])]
+    else:
+        entries = [("robot", data["robot"], data["bins"], "bins")]
+    ids = [e.get("id", "r1") for _, e, _, _ in entries]
+    for n, rid in enumerate(ids):
+        if rid in ids[:n]:
+            raise SceneError(f"{where}: robots[{n}].id: duplicate robot id {shown(rid)}")
+    models: list[str] = []
+    for field, rob, _, _ in entries:
+        try:
+            robot_dir = resolve_robot_dir(rob["model"], relative_to=relative_to)
+        except RobotError as exc:
+            raise SceneError(f"{where}: {field}.model: {exc}") from None
+        models.append(rob["model"] if robot_dir == ROBOTS_DIR / rob["model"] else str(robot_dir))
 
     conv = data["conveyor"]
     direction = np.asarray(conv["direction"], float)
@@ -314,23 +394,47 @@ def scene_from_dict(data: Any, *, source: str = "<scene>", relative_to: Path | N
             )
         materials[name] = Material(name=name, value=float(m["value"]), color=m["color"], rgb=rgb)
 
-    bins: list[Bin] = []
-    seen_bins: set[str] = set()
-    for b, bd in enumerate(data["bins"]):
-        if bd["material"] not in materials:
-            raise SceneError(f"{where}: bins[{b}].material: unknown material {shown(bd['material'])}")
-        if bd["material"] in seen_bins:
-            raise SceneError(f"{where}: bins[{b}].material: a second bin for {shown(bd['material'])}")
-        seen_bins.add(bd["material"])
-        bn = Bin(material=bd["material"], center_xyz=np.asarray(bd["center_xyz"], float),
-                 size_xyz=np.asarray(bd["size_xyz"], float))  # fmt: skip
-        _check_clear_of_belt(bn, conveyor, f"{where}: bins[{b}]")
-        for earlier in bins:
-            if np.all(np.abs(bn.center_xyz - earlier.center_xyz) < (bn.size_xyz + earlier.size_xyz) / 2 - 1e-9):
-                raise SceneError(
-                    f"{where}: bins[{b}].center_xyz: the {bn.material} bin overlaps the {earlier.material} bin"
-                )
-        bins.append(bn)
+    robots: list[RobotPlacement] = []
+    every_bin: list[tuple[str, Bin]] = []  # (field, bin) of every robot: no two may overlap
+    for (_, rob, bin_data, bins_field), rid, model in zip(entries, ids, models, strict=True):
+        bins: list[Bin] = []
+        for b, bd in enumerate(bin_data):
+            if bd["material"] not in materials:
+                raise SceneError(f"{where}: {bins_field}[{b}].material: unknown material {shown(bd['material'])}")
+            if bd["material"] in {x.material for x in bins}:
+                raise SceneError(f"{where}: {bins_field}[{b}].material: a second bin for {shown(bd['material'])}")
+            bn = Bin(material=bd["material"], center_xyz=np.asarray(bd["center_xyz"], float),
+                     size_xyz=np.asarray(bd["size_xyz"], float))  # fmt: skip
+            _check_clear_of_belt(bn, conveyor, f"{where}: {bins_field}[{b}]")
+            for earlier_field, earlier in every_bin:
+                gap = (bn.size_xyz + earlier.size_xyz) / 2 - 1e-9
+                if np.all(np.abs(bn.center_xyz - earlier.center_xyz) < gap):
+                    raise SceneError(
+                        f"{where}: {bins_field}[{b}].center_xyz: the {bn.material} bin overlaps the "
+                        f"{earlier.material} bin ({earlier_field})"
+                    )
+            bins.append(bn)
+            every_bin.append((f"{bins_field}[{b}]", bn))
+        robots.append(
+            RobotPlacement(
+                id=rid,
+                model=model,
+                base_xyz=np.asarray(rob["base_xyz"], float),
+                base_yaw=float(rob["base_yaw"]),
+                bins=tuple(bins),
+            )  # fmt: skip
+        )
+    # Every robot sorts every material the line carries (a policy, not the layout, splits the work).
+    seen_bins = set.intersection(*({bn.material for bn in r.bins} for r in robots))
+    carried = {cd["material"] for cd in data.get("cubes", [])}
+    carried |= {m for m, share in data.get("feed", {}).get("mix", {}).items() if share > 0}
+    for (_, _, _, bins_field), r in zip(entries, robots, strict=True):
+        missing = sorted((carried & set(materials)) - {bn.material for bn in r.bins})
+        if several and missing:
+            raise SceneError(
+                f"{where}: {bins_field}: robot {r.id} has no bin for {shown(missing[0])} "
+                "(each robot of a line has a bin for every material it carries)"
+            )
 
     cubes: list[Cube] = []
     seen_ids: set[str] = set()
@@ -353,15 +457,16 @@ def scene_from_dict(data: Any, *, source: str = "<scene>", relative_to: Path | N
         cubes.append(cube)
     _check_no_overlap(cubes, conveyor, where)
     feed = _feed(data, materials, seen_bins, conveyor, where)
-    for b, bn in enumerate(bins):
-        largest = max((c.size for c in cubes if c.material == bn.material), default=0.0)
-        if feed is not None and feed.mix.get(bn.material, 0.0) > 0:
-            largest = max(largest, feed.size_m[1])
-        if np.any(bn.size_xyz[:2] < largest):
-            raise SceneError(
-                f"{where}: bins[{b}].size_xyz: the {bn.material} bin's opening ({bn.size_xyz[0]:g} x "
-                f"{bn.size_xyz[1]:g} m) is narrower than its largest cube ({largest:g} m)"
-            )
+    for (_, _, _, bins_field), r in zip(entries, robots, strict=True):
+        for b, bn in enumerate(r.bins):
+            largest = max((c.size for c in cubes if c.material == bn.material), default=0.0)
+            if feed is not None and feed.mix.get(bn.material, 0.0) > 0:
+                largest = max(largest, feed.size_m[1])
+            if np.any(bn.size_xyz[:2] < largest):
+                raise SceneError(
+                    f"{where}: {bins_field}[{b}].size_xyz: the {bn.material} bin's opening ({bn.size_xyz[0]:g} x "
+                    f"{bn.size_xyz[1]:g} m) is narrower than its largest cube ({largest:g} m)"
+                )
     camera = None
     if "camera" in data:
         camera = Camera(at_m=float(data["camera"]["at_m"]))
@@ -373,16 +478,23 @@ def scene_from_dict(data: Any, *, source: str = "<scene>", relative_to: Path | N
     return Scene(
         name=data["name"],
         source=source,
-        robot=robot,
+        robots=tuple(robots),
         conveyor=conveyor,
         materials=materials,
-        bins=tuple(bins),
         cubes=tuple(cubes),
-        data={**copy.deepcopy(data), "robot": {**copy.deepcopy(rob), "model": model}},
+        data=_with_models(data, models),
         format=version,
         feed=feed,
         camera=camera,
     )
+
+
+def _with_models(data: dict[str, Any], models: list[str]) -> dict[str, Any]:
+    """A copy of the scene's data naming each robot's model as resolved (a user's folder by absolute path)."""
+    out = copy.deepcopy(data)
+    for entry, model in zip(out["robots"] if "robots" in out else [out["robot"]], models, strict=True):
+        entry["model"] = model
+    return out
 
 
 def _check_finite(node: Any, source: str, field: str) -> None:

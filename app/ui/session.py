@@ -104,6 +104,11 @@ def build_scene(settings: SceneSettings, files: dict[str, Path]) -> Scene:
         scene = scene_from_dict(data, source=data["name"])
     else:
         scene = load_scene(files[settings.scene])
+        if len(scene.robots) > 1:
+            raise SceneError(
+                f"{settings.scene}: a line of {len(scene.robots)} robots; plan it with sortcell line "
+                "(the browser plans one robot's cell)"
+            )
     if scene.robot.model != settings.robot:
         scene = scene.with_robot(settings.robot)
     if abs(scene.conveyor.speed - settings.speed) > 1e-12:

@@ -10,6 +10,7 @@ import argparse
 import os
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
 from app.errors import SortCellError
 from app.paths import DEFAULT_SCENE, SCENES_DIR
@@ -235,21 +236,22 @@ LINE_MAX_BUDGET_MS = 60_000.0  # a replan budget past a minute is a typo, not a 
 
 
 def cmd_line(args: argparse.Namespace) -> int:
-    """Run the line: the feed until --duration or --count, then drain; report, plot and program of the run."""
-    from tqdm import tqdm
-
-    from app.line import MAX_COUNT, MAX_DURATION_S, SEED_MODULUS, hindsight_value, line_program, run_line
-    from app.line_report import Hindsight, line_report, plot_line, summary_table
-    from app.planning import PlannerError
-    from app.planning.exact import MAX_CUBES
-    from app.problem import ProblemSettings
+    """Run the line: the feed until --duration or --count, then drain; report, plot and programs of the run."""
+    from app.line import MAX_COUNT, MAX_DURATION_S, SEED_MODULUS
     from app.scene import load_scene
 
+    several_out = args.compare_policies or args.compare_robots
     outputs = {"--json": args.json, "--plot": args.plot, "-o": args.output}
     for flag, target in outputs.items():
         if target == "-":
             raise SortCellError(f"{flag}: give a file name (line writes no file to stdout)")
-    _check_outputs(**outputs)
+        if target is not None and several_out:
+            which = "--compare-policies" if args.compare_policies else "--compare-robots"
+            raise SortCellError(
+                f"{flag}: {which} prints a table; run one policy to write the report, plot or programs"
+            )
+    if args.compare_policies and args.compare_robots:
+        raise SortCellError("--compare-policies and --compare-robots: ask one question at a time")
     if args.duration is not None and not 0 < args.duration <= MAX_DURATION_S:
         raise SortCellError(
             f"--duration: must be more than 0 and at most {MAX_DURATION_S:,.0f} s, got {args.duration:g}"
@@ -264,6 +266,17 @@ def cmd_line(args: argparse.Namespace) -> int:
     if args.seed is not None and args.seed >= SEED_MODULUS:
         raise SortCellError(f"--seed: must be at most 2^63 - 1, got {args.seed}")
     scene = load_scene(args.scene)
+    if args.robots is not None:
+        scene = scene.with_robots(_csv_list(args.robots))
+    several = len(scene.robots) > 1
+    if args.output is not None:
+        from app.fileio import check_output_folder, check_output_path
+
+        if several:
+            check_output_folder(args.output, flag="-o")
+        else:
+            check_output_path(args.output, flag="-o")
+    _check_outputs(**{"--json": args.json, "--plot": args.plot})
     ends = "--duration" if args.duration is not None else "--count" if args.count is not None else None
     if scene.feed is None and ends is not None:
         raise SortCellError(
@@ -272,8 +285,25 @@ def cmd_line(args: argparse.Namespace) -> int:
         )
     if scene.feed is not None and ends is None:
         raise SortCellError(f"{args.scene}: its feed never ends by itself: give --duration S or --count N")
+    if (args.compare_policies or args.compare_robots) and not several:
+        flag = "--compare-policies" if args.compare_policies else "--compare-robots"
+        raise SortCellError(f"{flag}: {args.scene} has one robot: there is nothing to share")
+    if args.policy is not None and not several and args.policy != "independent":
+        raise SortCellError(f"--policy {args.policy}: {args.scene} has one robot (its planner sorts every cube)")
+    if args.compare_policies:
+        return _line_comparison(args, scene, "policy")
+    if args.compare_robots:
+        return _line_comparison(args, scene, "robots")
+    return _line_once(args, scene)
 
-    with tqdm(total=args.duration, desc="line", unit="sim s", disable=None, leave=False) as bar:
+
+def _run_line(args: argparse.Namespace, scene, policy: str | None, label: str):
+    from tqdm import tqdm
+
+    from app.line import run_line
+    from app.problem import ProblemSettings
+
+    with tqdm(total=args.duration, desc=label, unit="sim s", disable=None, leave=False) as bar:
 
         def progress(decided: int, seen: int, t: float) -> None:
             if bar.total is not None and t > bar.total:
@@ -281,15 +311,78 @@ def cmd_line(args: argparse.Namespace) -> int:
             bar.update(t - bar.n)
             bar.set_postfix_str(f"{decided} of {seen} seen cubes decided", refresh=False)
 
-        run = run_line(
+        return run_line(
             scene,
             planner=args.planner,
+            policy=policy,
             seed=args.seed,
             duration_s=args.duration,
             count=args.count,
             settings=ProblemSettings(motion=args.motion),
             on_progress=progress,
         )
+
+
+def _line_comparison(args: argparse.Namespace, scene, question: str) -> int:
+    """The designer's questions on one stream: each policy's value, or the value each added robot brings."""
+    from app.line_report import line_report
+    from app.policy import POLICIES
+    from app.report import columns
+
+    rows = []
+    if question == "policy":
+        runs = [(p, scene, p) for p in POLICIES]
+    else:
+        ids = scene.robot_ids
+        runs = [("+".join(ids[: n + 1]), scene.with_robots(ids[: n + 1]), args.policy) for n in range(len(ids))]
+    previous = None
+    for label, sc, policy in runs:
+        run = _run_line(args, sc, policy, label)
+        report = line_report(run, scene=args.scene, budget_ms=args.replan_budget_ms)
+        k, r = report["kpi"], report["replans"]
+        added = "" if previous is None else f"{run.value - previous:+g}"
+        previous = run.value
+        rec = "n/a" if k["recovery"] is None else f"{k['recovery'] * 100:.1f}%"
+        speed = run.sim_s / run.wall_s if run.wall_s > 0 else float("inf")
+        row = [label, run.policy, f"{run.value:g}", added, str(k["sorted"]), str(k["fed"]), rec,
+               "n/a" if k["picks_per_min"] is None else f"{k['picks_per_min']:.1f}",
+               "n/a" if r["p99_ms"] is None else f"{r['p99_ms']:.1f}", f"{speed:.1f}x"]  # fmt: skip
+        rows.append(row)
+    what = "policies" if question == "policy" else "robots, upstream first"
+    print(f"line {args.scene}: {what}; planner {args.planner}, one stream (seed {run.seed}), {_fed(args)}")
+    head = [
+        "robots",
+        "policy",
+        "value",
+        "added",
+        "sorted",
+        "fed",
+        "recovery",
+        "picks/min",
+        "replan p99 ms",
+        "sim/wall",
+    ]
+    if question == "policy":  # one row per policy: no robots column, nothing added
+        head = [h for h in head if h not in ("robots", "added")]
+        rows = [x[1:3] + x[4:] for x in rows]
+    align = "l" * (len(head) - 8) + "r" * 8
+    print("\n".join(columns(head, rows, align)))
+    return 0
+
+
+def _fed(args: argparse.Namespace) -> str:
+    return f"{args.duration:g} s of feed" if args.duration is not None else f"{args.count} cubes of feed"
+
+
+def _line_once(args: argparse.Namespace, scene) -> int:
+    from app.line import hindsight_value, line_program, line_programs
+    from app.line_report import Hindsight, line_report, plot_line, summary_table
+    from app.planning import PlannerError
+    from app.planning.exact import MAX_CUBES
+    from app.program import Program
+
+    run = _run_line(args, scene, args.policy, "line")
+    several = len(run.robots) > 1
     hindsight = None
     if args.hindsight:
         if len(run.cubes) > MAX_CUBES:
@@ -303,15 +396,16 @@ def cmd_line(args: argparse.Namespace) -> int:
             except PlannerError as exc:
                 hindsight = Hindsight(refused=str(exc))
     report = line_report(run, scene=args.scene, budget_ms=args.replan_budget_ms, hindsight=hindsight)
-    program = None
+    programs: dict[str, Program] = {}
     if args.output:
         from app.program import ProgramError, validate_program
 
-        program = line_program(run)
-        try:  # refuse before anything is written a run too long for one program (the format's limits)
-            validate_program(program.to_dict(), source=f"-o {args.output}")
-        except ProgramError as exc:
-            raise SortCellError(f"{exc} (the run cannot be written as one sortcell.program/1)") from None
+        programs = line_programs(run) if several else {run.robots[0].id: line_program(run)}
+        for rid, program in programs.items():
+            try:  # refuse before anything is written a run too long for one program (the format's limits)
+                validate_program(program.to_dict(), source=f"-o {args.output}" + (f" ({rid})" if several else ""))
+            except ProgramError as exc:
+                raise SortCellError(f"{exc} (the run cannot be written as sortcell.program/1)") from None
     print(summary_table(report))
     if args.json:
         from app.fileio import write_json_atomic
@@ -321,12 +415,53 @@ def cmd_line(args: argparse.Namespace) -> int:
     if args.plot:
         plot_line(args.plot, report, {m: mat.color for m, mat in scene.materials.items()})
         print(f"wrote {args.plot}")
-    if program is not None:
+    if programs and not several:
         from app.program import write_program_json
 
+        program = programs[run.robots[0].id]
         write_program_json(args.output, program)
         print(f"wrote {args.output}: {len(program.instructions)} instructions, {len(program.t)} samples")
+    elif programs:
+        return _write_cell(args.output, run, programs)
     return 0
+
+
+def _write_cell(folder: str, run, programs) -> int:
+    """Check the robots' programs against each other (claims, collisions, totals), then write the folder."""
+    import json
+
+    from app.fileio import write_folder_atomic
+    from app.line import cell_manifest
+    from app.program import dumps_program
+
+    files = {rid: f"{rid}.json" for rid in programs}
+    manifest = cell_manifest(run, programs, files)
+    failures = _cell_failures(manifest, {rid: p.to_dict() for rid, p in programs.items()})
+    if failures:
+        for line in failures:
+            print(f"sortcell: cell check failed: {line}", file=sys.stderr)
+        print(f"sortcell: error: {folder}: not written: the robots' programs fail the cell check", file=sys.stderr)
+        return 1
+    texts = {files[rid]: dumps_program(p.to_dict()) + "\n" for rid, p in programs.items()}
+    texts["cell.json"] = json.dumps(manifest, indent=2) + "\n"
+    write_folder_atomic(folder, texts, last="cell.json")
+    for rid, p in programs.items():
+        print(
+            f"wrote {Path(folder) / files[rid]}: robot {rid}, {len(p.instructions)} instructions, "
+            f"{len(p.t)} samples"
+        )
+    print(
+        f"wrote {Path(folder) / 'cell.json'} (sortcell.cell/1): check it all with "
+        f"sortcell verify {Path(folder) / 'cell.json'}"
+    )
+    return 0
+
+
+def _cell_failures(manifest, programs) -> list[str]:
+    """Cross-program failures (claims, collisions, totals) by the independent checker of app.verify."""
+    from app.verify import check_cell_programs
+
+    return check_cell_programs(manifest["scene"], programs)
 
 
 def cmd_serve(args: argparse.Namespace) -> int:
@@ -363,6 +498,7 @@ def cmd_robots(args: argparse.Namespace) -> int:
 def build_parser() -> argparse.ArgumentParser:
     from app.motion import MOTIONS
     from app.planning import DEFAULT_PLANNER, PLANNER_NAMES
+    from app.policy import POLICIES
 
     parser = _Parser(
         prog="sortcell", description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -448,7 +584,24 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--hindsight", action="store_true", help="also solve the run with every cube known at t = 0")
     p.add_argument("--json", default=None, help="write the report (sortcell.line-report/1)")
     p.add_argument("--plot", default=None, help="write the KPIs over time and recovery per material as PNG")
-    p.add_argument("-o", "--output", default=None, help="write the whole run as one program (sortcell.program/1)")
+    p.add_argument(
+        "-o", "--output", default=None,
+        help="write the run's program (sortcell.program/1); several robots: a folder of one program per robot "
+        "and cell.json (sortcell.cell/1)",
+    )  # fmt: skip
+    p.add_argument(
+        "--policy", default=None, choices=POLICIES,
+        help="how several robots share the stream (default coordinated; --planner is each robot's under "
+        "independent and zones)",
+    )  # fmt: skip
+    p.add_argument("--robots", default=None, help="run only these robots of the scene (comma-separated ids)")
+    p.add_argument(
+        "--compare-policies", action="store_true", help="run every policy on the same stream and compare them"
+    )
+    p.add_argument(
+        "--compare-robots", action="store_true",
+        help="run the first 1, 2, ... robots on the same stream: the value each added robot brings",
+    )  # fmt: skip
     p.set_defaults(func=cmd_line)
 
     p = sub.add_parser(

@@ -83,3 +83,48 @@ def write_json_atomic(path: str | Path, data: Any) -> None:
         f.write("\n")
 
     write_atomic(path, dump)
+
+
+def check_output_folder(path: str | Path, *, flag: str | None = None) -> None:
+    """Refuse, naming the path as the user gave it, an output folder that cannot be written."""
+    where = f"{flag} {path}" if flag else str(path)
+    target = Path(path)
+    if target.exists() and not target.is_dir():
+        raise OutputPathError(f"{where}: is a file; a several-robot run writes a folder (one program per robot)")
+    parent = target.parent if str(target.parent) else Path(".")
+    if not parent.is_dir():
+        raise OutputPathError(f"{where}: folder {parent} does not exist")
+    if not os.access(target if target.is_dir() else parent, os.W_OK | os.X_OK):
+        raise OutputPathError(f"{where}: is not writable")
+
+
+def write_folder_atomic(path: str | Path, files: dict[str, str], *, last: str) -> None:
+    """Write text files into a folder so that no reader ever sees part of the set.
+
+    A new folder is filled beside its place and renamed into place in one step; into an existing one,
+    each file is renamed in, `last` (the manifest naming the others) after every other file.
+    """
+    target = Path(path)
+    parent = target.parent if str(target.parent) else Path(".")
+    if not target.exists():
+        tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp", dir=parent))
+        try:
+            os.chmod(tmp, 0o777 & ~current_umask())
+            for name, text in files.items():
+                _write_text(tmp / name, text)
+            os.rename(tmp, target)
+        except BaseException:
+            for child in tmp.glob("*"):
+                child.unlink(missing_ok=True)
+            tmp.rmdir()
+            raise
+        return
+    for name in [n for n in files if n != last] + [last]:
+        _write_text(target / name, files[name])
+
+
+def _write_text(path: Path, text: str) -> None:
+    def write(f: IO[str]) -> None:
+        f.write(text)
+
+    write_atomic(path, write)

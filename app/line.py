@@ -1,18 +1,19 @@
-"""The sorting line: a deterministic discrete-event run of one robot on a fed, camera-watched belt.
+"""The sorting line: a deterministic discrete-event run of one to four robots on a fed, camera-watched belt.
 
-Whenever the arm is free it plans on the cubes the camera has seen and that are neither sorted nor
-lost, from its real state (the bin it is at, the time it is free), and commits only the first pick
-(rolling horizon). If that pick would leave no earlier than the next cube is seen, it waits for the
-sighting and replans instead: leaving later is still possible then, so waiting never loses the option.
-Feeding stops at the run's duration (or after `count` cubes) and the run drains until every fed cube
-is sorted or lost.
+Whenever a robot is free it plans on the cubes the camera has seen that are neither claimed nor lost,
+from its real state (the bin it is at, the time it is free), by the line's policy (app.policy), and
+commits only the first pick (rolling horizon); committing claims the cube for good, before the descent
+starts, so no other robot plans on it again. If that pick would leave no earlier than the next cube is
+seen, the robot waits for the sighting and replans instead: leaving later is still possible then, so
+waiting never loses the option. Where two robots reach the same stretch of belt, a pick may not hold that
+shared zone while another robot's pick holds it (app.interlock). Feeding stops at the run's duration (or
+after `count` cubes) and the run drains until every fed cube is sorted or lost.
 
-Why a plain loop and not SimPy: with one robot there are only two kinds of event, "the arm is free"
-(one at a time) and "a cube is seen" (a sorted list known in advance), so the next event is the earlier
-of two numbers and no heap or process library is needed. Measured on scenes/line.json (600 s, ga,
-2-core machine): the loop's own bookkeeping is under 2 % of the run's wall time; the planner and the
-per-cube tables take the rest, so no event library could make a run measurably faster. A heap (or
-SimPy) becomes worth it with several robots, which is where the line grows next.
+Why a plain loop and not SimPy: the only events are "a robot is free" (the earliest of at most four
+numbers) and "a cube is seen" (a sorted list known in advance), so the next event is a min over five
+numbers and no heap or process library is needed. Measured on scenes/line.json (600 s, ga, 2-core
+machine): the loop's own bookkeeping is under 2 % of the run's wall time; the planner and the per-cube
+tables take the rest, so no event library could make a run measurably faster.
 
 Results do not depend on the machine's speed: planners stop on generations or expansions, never on
 the clock; the wall time of every replan is only measured (time.perf_counter) and reported.
@@ -23,22 +24,26 @@ from __future__ import annotations
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
 from app.errors import SceneError
 from app.feed import arrival_time, cube_dict, detect_time, stream
+from app.interlock import Hold, Zone, free_from, pick_stretch, reach_stretch, shared_zones, zones_of_pick
 from app.planning import PLANNER_NAMES, PlannerError, run_planner
-from app.problem import HOME, Problem, ProblemSettings, Start
+from app.policy import DEFAULT_POLICY, POLICIES, material_split, plan_alone, plan_together
+from app.problem import HOME, Pick, Problem, ProblemSettings, Start
 from app.program import Program, compile_program
 from app.scene import Cube, Scene
 from app.simulate import simulate
 
-ROBOT_ID = "r1"  # the one robot of a single-robot line
+CLEARANCE_M = 0.010  # m: robots never come closer (checked by app.collision on every run's programs)
 LINE_TRAJECTORY_DT = 0.02  # s: a 10-minute run's program stays a few MB (README, "The line")
 MAX_DURATION_S = 86_400.0  # a day: a longer run is a mistake, not a question
 MAX_COUNT = 100_000
 SEED_MODULUS = 2**63  # planner seeds are seed + replan number, kept within what a seed may be
+ZONE_RETRIES = 4  # a pick delayed for a held zone is re-timed at most this often before its cube is set aside
 
 # on_progress(cubes with an outcome, cubes fed so far, simulated time s)
 LineProgress = Callable[[int, int, float], None]
@@ -62,37 +67,74 @@ class CubeOutcome:
 
 
 @dataclass(frozen=True, kw_only=True)
+class RobotRun:
+    """One robot's committed picks in a run: cube ids in pick order, when each was decided and over."""
+
+    id: str
+    model: str
+    order: tuple[str, ...]
+    starts: tuple[float, ...]  # s: the pick starts no earlier (decided then, or delayed for a held zone)
+    finishes: tuple[float, ...]  # s: the arm is free again
+    grid_dt: float  # s: the planning grid of its problem
+
+
+@dataclass(frozen=True, kw_only=True)
 class LineRun:
-    """One run of the line. `scene` holds every fed cube as a batch (sortcell.scene/2, no feed), so that
-    the run's program and the hindsight optimum can be built from it."""
+    """One run of the line. `scene` holds every fed cube as a batch (sortcell.scene/2, no feed) and every
+    robot, so that each robot's program and the hindsight optimum can be built from it."""
 
     scene: Scene
     planner: str
+    policy: str
     seed: int
     duration_s: float | None
     count: int | None
     cubes: tuple[CubeOutcome, ...]  # every fed cube, in order of arrival
-    order: tuple[str, ...]  # committed cube ids, in pick order
+    robots: tuple[RobotRun, ...]  # in the scene's order (upstream first in our scenes)
+    order: tuple[str, ...]  # every committed cube id, in the order the picks were decided
+    starts: tuple[float, ...]  # s: aligned with `order`
+    finishes: tuple[float, ...]  # s: aligned with `order`
     replan_ms: tuple[float, ...]  # wall time of every replan
     fallbacks: int  # exact past its budget: planned by ga instead
-    sim_s: float  # the last outcome is decided and the arm is free
+    sim_s: float  # the last outcome is decided and every arm is free
     wall_s: float
     settings: ProblemSettings
-    drop_size: float  # m: the drop poses of the run's problem clear cubes of this size
-    starts: tuple[float, ...]  # s: when each committed pick was decided (it starts no earlier)
-    finishes: tuple[float, ...]  # s: when each committed pick was over
-    peak_rows: int  # most cubes whose tables the problem held at once (memory stays flat)
-    paths_cached: int  # paths whose IK the problem cached at the end (bounded by the feed's paths)
+    drop_size: float  # m: the drop poses of the run's problems clear cubes of this size
+    peak_rows: int  # most cubes whose tables one robot's problem held at once (memory stays flat)
+    paths_cached: int  # paths whose IK the problems cached at the end (bounded by the feed's paths)
+    zones: tuple[Zone, ...] = ()  # stretches of belt two robots share, one at a time
+    zone_waits: int = 0  # picks delayed, or cubes set aside, because another robot held a zone
 
     @property
     def value(self) -> float:
         return float(sum(c.value for c in self.cubes if c.outcome == "sorted"))
+
+    def robot_run(self, robot_id: str) -> RobotRun:
+        for r in self.robots:
+            if r.id == robot_id:
+                return r
+        raise SceneError(f"no robot {robot_id!r} in this run (robots: {', '.join(r.id for r in self.robots)})")
+
+
+class _Arm:
+    """A robot's state in the run: its problem (growing with what the camera sees), where and when it is free."""
+
+    def __init__(self, n: int, robot_id: str, model: str, problem: Problem) -> None:
+        self.n, self.id, self.model, self.problem = n, robot_id, model, problem
+        self.t_free, self.source, self.done = 0.0, HOME, False
+        self.order: list[str] = []
+        self.starts: list[float] = []
+        self.finishes: list[float] = []
+
+    def last_depart(self, cid: str) -> float:
+        return self.problem.last_depart_of(cid)
 
 
 def run_line(
     scene: Scene,
     *,
     planner: str = "ga",
+    policy: str | None = None,
     seed: int | None = None,
     duration_s: float | None = None,
     count: int | None = None,
@@ -100,10 +142,17 @@ def run_line(
     on_progress: LineProgress | None = None,
 ) -> LineRun:
     """Run the line: the feed of `scene` (seed: default feed.seed) until `duration_s` or `count` cubes,
-    plus the scene's fixed cubes, planned by `planner` on what the camera has seen; then drain."""
+    plus the scene's fixed cubes, planned by `policy` (default: coordinated with several robots) and
+    `planner` on what the camera has seen; then drain."""
     wall0 = time.perf_counter()
     if planner not in PLANNER_NAMES:
         raise PlannerError(f"unknown planner {planner!r} (known: {', '.join(PLANNER_NAMES)})")
+    several = len(scene.robots) > 1
+    policy = policy if policy is not None else (DEFAULT_POLICY if several else "independent")
+    if policy not in POLICIES:
+        raise PlannerError(f"unknown policy {policy!r} (known: {', '.join(POLICIES)})")
+    if not several:
+        policy = "independent"  # one robot: every policy is its planner on every cube
     if duration_s is not None and not (0 < float(duration_s) <= MAX_DURATION_S):
         raise SceneError(f"duration must be more than 0 and at most {MAX_DURATION_S:,.0f} s, got {duration_s!r}")
     if count is not None and (
@@ -117,22 +166,30 @@ def run_line(
     if not 0 <= run_seed < SEED_MODULUS:
         raise SceneError(f"seed must be a whole number from 0 to 2^63 - 1, got {run_seed}")
 
-    problem = Problem(scene, settings=settings, cubes=())
-    fed = _fed_cubes(scene, problem, run_seed, duration_s, count)
-    _check_camera(scene, settings, problem.drop_size)
+    drop_size = scene.max_cube_size
+    arms = [
+        _Arm(n, r.id, r.model, Problem(scene.for_robot(r.id), settings=settings, cubes=(), drop_size=drop_size))
+        for n, r in enumerate(scene.robots)
+    ]
+    grid_dt = min(a.problem.dt for a in arms)  # the stream's arrivals fall on every robot's finest grid
+    fed = _fed_cubes(scene, grid_dt, run_seed, duration_s, count)
+    stretches = _check_reach(scene, settings, drop_size)
+    zones = shared_zones(stretches) if several else ()
+    materials = material_split(scene) if policy == "zones" else None
     t_arrive = [arrival_time(scene, c) for c in fed]
     t_detect = [detect_time(scene, c) for c in fed]
     seen_order = sorted(range(len(fed)), key=lambda i: (t_detect[i], i))
 
     outcomes: dict[str, CubeOutcome] = {}
-    known: list[str] = []
+    known: list[str] = []  # seen, neither claimed nor lost
     index = {c.id: i for i, c in enumerate(fed)}
     order: list[str] = []
     starts: list[float] = []
     finishes: list[float] = []
     replan_ms: list[float] = []
-    fallbacks = 0
-    t, source, nxt = 0.0, HOME, 0
+    holds: list[Hold] = []
+    fallbacks = zone_waits = 0
+    nxt = 0
     peak_rows = 0
 
     def lost(cid: str, when: float) -> None:
@@ -144,54 +201,89 @@ def run_line(
             t_outcome=when,
         )  # fmt: skip
 
+    def forget(cids: list[str]) -> None:
+        nonlocal known
+        gone = set(cids)
+        known = [cid for cid in known if cid not in gone]
+        for a in arms:
+            a.problem.drop(cids)
+
     while True:
+        active = [a for a in arms if not a.done]
+        if not active:
+            for cid in known:
+                lost(cid, max(t_detect[index[cid]], max(a.t_free for a in arms)))
+            forget(list(known))
+            break
+        arm = min(active, key=lambda a: (a.t_free, a.n))
+        t = arm.t_free
         while nxt < len(fed) and t_detect[seen_order[nxt]] <= t:
             c = fed[seen_order[nxt]]
-            problem.add([c])
+            for a in arms:
+                a.problem.add([c])
             known.append(c.id)
             nxt += 1
-        peak_rows = max(peak_rows, problem.held()[0])
-        # A cube whose last departure has passed can no longer be met from anywhere: lost.
-        gone = [cid for cid in known if problem.last_depart_of(cid) < t]
+        peak_rows = max(peak_rows, arm.problem.held()[0])
+        # A cube no robot can still leave for (each from when it is free) can no longer be met: lost.
+        gone = [cid for cid in known if all(a.done or a.last_depart(cid) < a.t_free for a in arms)]
         for cid in gone:
-            lost(cid, max(t_detect[index[cid]], problem.last_depart_of(cid)))
+            lost(cid, max(t_detect[index[cid]], max(a.last_depart(cid) for a in arms)))
         if gone:
-            known = [cid for cid in known if cid not in set(gone)]
-            problem.drop(gone)
+            forget(gone)
         if on_progress is not None:
             on_progress(len(outcomes), nxt, t)
-        if not known:
-            if nxt >= len(fed):
-                break
-            t = max(t, t_detect[seen_order[nxt]])
-            continue
-
-        t0 = time.perf_counter()
-        view = problem.view(known, start=Start(source=source, t_free=t))
-        plan_seed = (run_seed + len(replan_ms)) % SEED_MODULUS
-        try:
-            result = run_planner(view, planner, seed=plan_seed)
-        except PlannerError:
-            if planner != "exact":
-                raise
-            fallbacks += 1
-            result = run_planner(view, "ga", seed=plan_seed)
-        replan_ms.append((time.perf_counter() - t0) * 1e3)
-
         t_next_seen = t_detect[seen_order[nxt]] if nxt < len(fed) else None
-        if not result.decoded.picks:
-            # Nothing known can be met from here now. With no cube left to see, the arm stays put for
-            # good, so they are lost; else wait for the next sighting (the lost rule above then decides).
-            if t_next_seen is None:
-                for cid in known:
-                    lost(cid, t)
-                problem.drop(known)
+
+        mine = [cid for cid in known if arm.last_depart(cid) >= t]
+        if materials is not None:
+            mine = [cid for cid in mine if fed[index[cid]].material in materials[arm.n]]
+        set_aside: set[str] = set()
+        first: Pick | None = None
+        view: Problem | None = None
+        while True:
+            cands = [cid for cid in mine if cid not in set_aside]
+            if not cands:
                 break
-            t = max(t, t_next_seen)
+            t0 = time.perf_counter()
+            plan_seed = (run_seed + len(replan_ms)) % SEED_MODULUS
+            view = arm.problem.view(cands, start=Start(source=arm.source, t_free=t))
+            if policy == "coordinated":
+                together = [c for c in known if c not in set_aside]
+                views = [
+                    a.problem.view(together, start=Start(source=a.source, t_free=max(t, a.t_free)))
+                    if a is arm or not a.done
+                    else a.problem.view([], start=Start(source=a.source, t_free=max(t, a.t_free)))
+                    for a in arms
+                ]
+                decision = plan_together(views, arm.n, plan_seed)
+                view = views[arm.n]
+            else:
+                decision = plan_alone(view, planner, plan_seed)
+            replan_ms.append((time.perf_counter() - t0) * 1e3)
+            fallbacks += decision.fallback
+            first = decision.pick
+            if first is None or not zones:
+                break
+            # The interlock: a pick may not hold a shared zone another robot's committed pick holds.
+            first = _clear_of_holds(view, arm, first, zones, holds)
+            if first is not None:
+                break
+            zone_waits += 1
+            set_aside.add(view.cubes[decision.pick.cube].id)  # type: ignore[union-attr]
+
+        if first is None or view is None:
+            # Nothing this robot can do now: it waits for the next event (a cube seen, another robot
+            # free); with none to come it is done, and what nobody can meet any more is lost above.
+            later = [a.t_free for a in active if a is not arm and a.t_free > t]
+            if t_next_seen is not None:
+                later.append(t_next_seen)
+            if later:
+                arm.t_free = max(t, min(later))
+            else:
+                arm.done = True
             continue
-        first = result.decoded.picks[0]
         if t_next_seen is not None and t < t_next_seen <= first.depart:
-            t = t_next_seen  # the arm could still leave then: see the next cube first
+            arm.t_free = t_next_seen  # the arm could still leave then: see the next cube first
             continue
 
         cid = view.cubes[first.cube].id
@@ -201,126 +293,259 @@ def run_line(
         busy = view.approach_time_at(first.source, first.cube, first.k) + (first.t_finish - t_desc)
         outcomes[cid] = CubeOutcome(
             id=cid, material=c.material, value=float(scene.value_of(c)), t_arrive=t_arrive[i],
-            t_detect=t_detect[i], outcome="sorted", robot=ROBOT_ID, t_grip=first.t_contact, t_busy_s=busy,
+            t_detect=t_detect[i], outcome="sorted", robot=arm.id, t_grip=first.t_contact, t_busy_s=busy,
             t_release=first.t_release, t_outcome=first.t_release,
         )  # fmt: skip
+        if zones:
+            used = zones_of_pick(zones, arm.n, pick_stretch(view, first.cube, first.k))
+            if used:
+                holds.append(Hold(robot=arm.n, zones=used, t0=first.t_start, t1=first.t_release))
+                holds[:] = [h for h in holds if h.t1 > t]  # a hold over before now can clash with nothing
         order.append(cid)
-        starts.append(t)
+        arm.order.append(cid)
+        starts.append(first.t_start)
+        arm.starts.append(first.t_start)
         finishes.append(first.t_finish)
-        t, source = first.t_finish, int(view.cube_bin[first.cube]) + 1
-        known.remove(cid)
-        problem.drop([cid])
+        arm.finishes.append(first.t_finish)
+        arm.t_free, arm.source = first.t_finish, int(view.cube_bin[first.cube]) + 1
+        forget([cid])
 
+    t_end = max([a.t_free for a in arms])
     if on_progress is not None:
-        on_progress(len(outcomes), len(fed), t)
+        on_progress(len(outcomes), len(fed), t_end)
     cubes = tuple(outcomes[c.id] for c in fed)
-    sim_s = max([t, *(c.t_outcome for c in cubes)])
+    sim_s = max(
+        [*(a.finishes[-1] if a.finishes else 0.0 for a in arms), *(c.t_outcome for c in cubes)], default=0.0
+    )
     run_scene = scene.with_cubes([cube_dict(fed[i]) for i in seen_order], name=f"{scene.name}-run-s{run_seed}")
     return LineRun(
         scene=run_scene,
         planner=planner,
+        policy=policy,
         seed=run_seed,
         duration_s=duration_s,
         count=count,
         cubes=cubes,
+        robots=tuple(
+            RobotRun(
+                id=a.id,
+                model=a.model,
+                order=tuple(a.order),
+                starts=tuple(a.starts),
+                finishes=tuple(a.finishes),
+                grid_dt=a.problem.dt,
+            )  # fmt: skip
+            for a in arms
+        ),
         order=tuple(order),
+        starts=tuple(starts),
+        finishes=tuple(finishes),
         replan_ms=tuple(replan_ms),
         fallbacks=fallbacks,
         sim_s=float(sim_s),
         wall_s=time.perf_counter() - wall0,
         settings=settings,
-        drop_size=problem.drop_size,
-        starts=tuple(starts),
-        finishes=tuple(finishes),
+        drop_size=drop_size,
         peak_rows=peak_rows,
-        paths_cached=problem.held()[1],
+        paths_cached=sum(a.problem.held()[1] for a in arms),
+        zones=zones,
+        zone_waits=zone_waits,
     )
 
 
+def _clear_of_holds(
+    view: Problem, arm: _Arm, pick: Pick, zones: tuple[Zone, ...], holds: list[Hold]
+) -> Pick | None:
+    """`pick`, or the same cube's pick delayed until the zones it uses are free; None if that fails."""
+    for _ in range(ZONE_RETRIES):
+        used = zones_of_pick(zones, arm.n, pick_stretch(view, pick.cube, pick.k))
+        free = free_from(holds, arm.n, used, pick.t_start, pick.t_release) if used else None
+        if free is None:
+            return pick
+        later = view.decode([pick.cube], not_before=[free]).picks
+        if not later:
+            return None
+        pick = later[0]
+    return None
+
+
 def _fed_cubes(
-    scene: Scene, problem: Problem, seed: int, duration_s: float | None, count: int | None
+    scene: Scene, grid_dt: float, seed: int, duration_s: float | None, count: int | None
 ) -> tuple[Cube, ...]:
-    """The scene's fixed cubes (most downstream first) and the feed's stream, on the problem's grid."""
+    """The scene's fixed cubes (most downstream first) and the feed's stream, on the planning grid."""
     fixed = sorted(scene.cubes, key=lambda c: -float(scene.conveyor.along(c.xyz)))
     fed = tuple(fixed)
     if scene.feed is not None:
-        fed += stream(scene, seed=seed, duration_s=duration_s, count=count, grid_dt=problem.dt)
+        fed += stream(scene, seed=seed, duration_s=duration_s, count=count, grid_dt=grid_dt)
     ids = [c.id for c in fed]
     if len(set(ids)) != len(ids):
         raise SceneError(f"{scene.source}: cubes: a fixed cube's id repeats one of the feed's (f1, f2, ...)")
     return fed
 
 
-def _check_camera(scene: Scene, settings: ProblemSettings, drop_size: float) -> None:
-    """Refuse a camera downstream of everything the robot can reach on the feed's paths.
-
-    Probes: cubes of the feed's largest size at both ends and the middle of its lateral range, on a
-    problem of their own (so the run's tables are built exactly as the hindsight's are). A feed nobody
-    can reach is no error: its cubes are simply lost.
-    """
-    feed = scene.feed
-    if feed is None or scene.camera is None:
-        return
+def _probes(scene: Scene) -> list[Cube]:
+    """Cubes of the largest size at the belt start, across the belt's width and the feed's lateral range."""
     conv = scene.conveyor
-    size = feed.size_m[1]
-    lo, hi = feed.lateral_m
+    size = scene.max_cube_size
+    edge = conv.width / 2 - size / 2
+    laterals = {-edge, 0.0, edge}
+    if scene.feed is not None:
+        lo, hi = scene.feed.lateral_m
+        laterals |= {lo, (lo + hi) / 2, hi}
+    material = next(iter(scene.feed.mix)) if scene.feed is not None else scene.cubes[0].material
     probes = []
-    for n, lateral in enumerate(sorted({lo, (lo + hi) / 2, hi})):
-        lateral = round(lateral * 1000) / 1000
+    for n, lateral in enumerate(sorted({round(x * 1000) / 1000 for x in laterals})):
         xyz = conv.start_xyz + lateral * conv.lateral
         xyz[2] = conv.top_z + size / 2
-        probes.append(Cube(id=f"probe{n}", material=next(iter(feed.mix)), xyz=xyz, size=size))
-    pr = Problem(scene, settings=settings, cubes=probes, drop_size=drop_size)
-    reach = [pr.pickable_interval(i)[1] for i in range(pr.n_cubes) if pr.last_depart[i] >= 0]
-    if not reach:
-        return
-    last_along = max(reach) * conv.speed  # m along the belt of the last contact any probe allows
-    if scene.camera.at_m > last_along:
+        probes.append(Cube(id=f"probe{n}", material=material, xyz=xyz, size=size))
+    return probes
+
+
+def _check_reach(scene: Scene, settings: ProblemSettings, drop_size: float) -> list[tuple[float, float] | None]:
+    """Each robot's reach along the belt (m, for the shared zones), refusing a robot of a several-robot
+    line that reaches no part of the belt, and a camera downstream of everything every robot can reach.
+
+    Probes: cubes of the largest size across the belt, on a problem of their own per robot (so the run's
+    tables are built exactly as the hindsight's are). A single robot that reaches none of the feed is no
+    error: its cubes are simply lost.
+    """
+    probes = _probes(scene)
+    stretches: list[tuple[float, float] | None] = []
+    last_along: float | None = None
+    for n, r in enumerate(scene.robots):
+        pr = Problem(scene.for_robot(r.id), settings=settings, cubes=probes, drop_size=drop_size)
+        stretch = reach_stretch(pr)
+        if stretch is None and len(scene.robots) > 1:
+            raise SceneError(
+                f"{scene.source}: robots[{n}] ({r.id}): the {pr.robot.name} at "
+                f"{np.round(r.base_xyz, 3).tolist()} reaches no part of the belt"
+            )
+        stretches.append(stretch)
+        reach = [pr.pickable_interval(i)[1] for i in range(pr.n_cubes) if pr.last_depart[i] >= 0]
+        if reach:
+            along = max(reach) * scene.conveyor.speed  # m along the belt of the last contact a probe allows
+            last_along = along if last_along is None else max(last_along, along)
+    camera = scene.camera if scene.feed is not None else None
+    if camera is not None and last_along is not None and camera.at_m > last_along:
+        who = f"the {pr.robot.name}" if len(scene.robots) == 1 else "any robot"
         raise SceneError(
-            f"{scene.source}: camera.at_m: {scene.camera.at_m:g} m is downstream of everything the "
-            f"{pr.robot.name} can reach (its last pick meets a cube {last_along:.3f} m along the belt)"
+            f"{scene.source}: camera.at_m: {camera.at_m:g} m is downstream of everything {who} "
+            f"can reach (the last pick meets a cube {last_along:.3f} m along the belt)"
         )
+    return stretches
 
 
-def _clairvoyant(run: LineRun) -> Problem:
-    """The run's cubes all known at t = 0, same robot, same start (home at 0), same grid and drop poses."""
-    return Problem(run.scene, settings=run.settings, cubes=run.scene.cubes, drop_size=run.drop_size)
+CELL_FORMAT = "sortcell.cell/1"
+
+
+def _clairvoyant(run: LineRun, robot_id: str) -> Problem:
+    """One robot's problem over the run's cubes, all known at t = 0, from home at 0, same grid and drop poses."""
+    scene = run.scene.for_robot(robot_id)
+    return Problem(scene, settings=run.settings, cubes=run.scene.cubes, drop_size=run.drop_size)
 
 
 def hindsight_value(run: LineRun) -> float:
-    """The clairvoyant optimum on the run's cubes, by the exact planner: no online run can beat it.
+    """The clairvoyant optimum on the run's cubes: no online run can beat it.
 
-    Raises PlannerError past the exact planner's budget (about 40 cubes of a paper-like stream).
+    One robot: the exact planner (refuses past about 40 cubes of a paper-like stream). Several: the exact
+    cell yardstick (app.planning.cell.solve_cell_exact, a dozen cubes or so). Raises PlannerError past them.
     """
-    problem = _clairvoyant(run)
-    if problem.n_cubes == 0:
+    if not run.scene.cubes:
         return 0.0
-    return float(run_planner(problem, "exact").value)
+    if len(run.robots) == 1:
+        return float(run_planner(_clairvoyant(run, run.robots[0].id), "exact").value)
+    from app.planning.cell import solve_cell_exact
+
+    return float(solve_cell_exact([_clairvoyant(run, r.id) for r in run.robots]).value)
 
 
-def line_program(run: LineRun, *, dt: float = LINE_TRAJECTORY_DT) -> Program:
-    """The whole run as one sortcell.program/1, compiled by the batch path over every fed cube.
+def line_program(run: LineRun, robot_id: str | None = None, *, dt: float = LINE_TRAJECTORY_DT) -> Program:
+    """One robot's whole run as a sortcell.program/1, compiled by the batch path over every fed cube.
 
     Every committed pick was the earliest-finish pick of its cube from the arm's state when it was
-    decided, on the same grid; so decoding the committed order on the clairvoyant tables, each pick
-    starting no earlier than it was decided, reproduces the run exactly. That is checked here.
+    decided (or from when a held zone freed), on the same grid; so decoding the robot's committed order
+    on the clairvoyant tables, each pick starting no earlier than it did, reproduces the run exactly.
+    That is checked here. The cubes other robots gripped are listed in `summary.taken_elsewhere`.
     """
-    problem = _clairvoyant(run)
-    order = [problem.cube_index(cid) for cid in run.order]
-    sim = simulate(problem, order, dt, not_before=run.starts)
+    if robot_id is None:
+        if len(run.robots) > 1:
+            raise SceneError(f"the run has {len(run.robots)} robots: name the robot whose program to compile")
+        robot_id = run.robots[0].id
+    mine = run.robot_run(robot_id)
+    problem = _clairvoyant(run, robot_id)
+    order = [problem.cube_index(cid) for cid in mine.order]
+    sim = simulate(problem, order, dt, not_before=mine.starts)
     picks = sim.decoded.picks
     replay = [(problem.cubes[p.cube].id, p.t_finish) for p in picks]
-    if [r[0] for r in replay] != list(run.order) or not np.allclose(
-        [r[1] for r in replay], run.finishes, rtol=0.0, atol=1e-9
+    if [r[0] for r in replay] != list(mine.order) or not np.allclose(
+        [r[1] for r in replay], mine.finishes, rtol=0.0, atol=1e-9
     ):
-        raise RuntimeError("the run's committed picks do not replay on the clairvoyant tables")
+        raise RuntimeError(f"robot {robot_id}'s committed picks do not replay on the clairvoyant tables")
+    params: dict[str, object] = {"line": True, "replans": len(run.replan_ms), "fallbacks": run.fallbacks}
+    if len(run.robots) > 1:
+        params |= {"policy": run.policy, "robot": robot_id}
     record = {
         "name": run.planner,
         "seed": run.seed,
-        "params": {"line": True, "replans": len(run.replan_ms), "fallbacks": run.fallbacks},
+        "params": params,
         "plan_time_s": float(sum(run.replan_ms) / 1e3),
     }
-    return compile_program(sim, planner=record)
+    elsewhere = [
+        {"cube": c.id, "robot": c.robot, "t_grip": float(c.t_grip)}
+        for c in run.cubes
+        if c.outcome == "sorted" and c.robot != robot_id and c.t_grip is not None
+    ]
+    if not elsewhere:
+        return compile_program(sim, planner=record)
+    return compile_program(sim, planner=record, taken_elsewhere=elsewhere)  # type: ignore[call-arg]
 
 
-__all__ = ["LINE_TRAJECTORY_DT", "CubeOutcome", "LineRun", "hindsight_value", "line_program", "run_line"]
+def line_programs(run: LineRun, *, dt: float = LINE_TRAJECTORY_DT) -> dict[str, Program]:
+    """Every robot's program, by robot id (scene order)."""
+    return {r.id: line_program(run, r.id, dt=dt) for r in run.robots}
+
+
+def cell_manifest(run: LineRun, programs: dict[str, Program], files: dict[str, str]) -> dict[str, object]:
+    """The run's sortcell.cell/1 manifest: its scene, each robot's id, model and program file, the totals.
+
+    `files`: robot id -> program file name, relative to the manifest's folder.
+    """
+    robots: list[dict[str, Any]] = []
+    for r in run.robots:
+        summary = programs[r.id].summary
+        robots.append(
+            {
+                "id": r.id,
+                "model": r.model,
+                "program": files[r.id],
+                "picked": len(summary["picked"]),
+                "value": float(summary["total_value"]),
+            }  # fmt: skip
+        )
+    return {
+        "format": CELL_FORMAT,
+        "scene": run.scene.data,
+        "policy": run.policy,
+        "planner": run.planner,
+        "seed": run.seed,
+        "clearance_m": CLEARANCE_M,
+        "robots": robots,
+        "totals": {
+            "picked": sum(int(x["picked"]) for x in robots),
+            "value": float(sum(x["value"] for x in robots)),
+        },
+    }
+
+
+__all__ = [
+    "CELL_FORMAT",
+    "LINE_TRAJECTORY_DT",
+    "CubeOutcome",
+    "LineRun",
+    "RobotRun",
+    "cell_manifest",
+    "hindsight_value",
+    "line_program",
+    "line_programs",
+    "run_line",
+]

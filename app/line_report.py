@@ -91,12 +91,13 @@ def _counts(cubes: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
     }
 
 
-def kpi(cubes: Sequence[Mapping[str, Any]], materials: Sequence[str] = ()) -> dict[str, Any]:
+def kpi(cubes: Sequence[Mapping[str, Any]], materials: Sequence[str] = (), robots: int = 1) -> dict[str, Any]:
     """The report's `kpi` from its `cubes` alone. `materials` (the scene's, in its order) get an entry
     even when none was fed; others that the log holds follow in order of first appearance.
 
     recovery = value sorted / value fed (null when nothing of value was fed); picks and value per minute
-    and utilisation (the sum of t_busy_s) are over the span (null when the span is 0).
+    are over the span, utilisation (the sum of t_busy_s) over the span times the `robots` that share the
+    work (null when the span is 0).
     """
     span = span_s(cubes)
     out = _counts(cubes)
@@ -104,9 +105,42 @@ def kpi(cubes: Sequence[Mapping[str, Any]], materials: Sequence[str] = ()) -> di
     out["value_per_min"] = _ratio(60.0 * out["value"], span)
     busy = float(sum(c["t_busy_s"] for c in cubes))
     out["busy_s"] = busy
-    out["utilisation"] = _ratio(busy, span)
+    out["utilisation"] = _ratio(busy, span * robots)
     names = list(dict.fromkeys([*materials, *(c["material"] for c in cubes)]))
     out["per_material"] = {m: _counts([c for c in cubes if c["material"] == m]) for m in names}
+    return out
+
+
+def robot_kpis(
+    cubes: Sequence[Mapping[str, Any]], robots: Sequence[tuple[str, str]], materials: Sequence[str] = ()
+) -> list[dict[str, Any]]:
+    """The report's `robots`: per robot (id, model), what it sorted, from the cube log alone.
+
+    Rates and utilisation are over the whole run's span (the line's clock), not the robot's own.
+    """
+    span = span_s(cubes)
+    out = []
+    for rid, model in robots:
+        mine = [c for c in cubes if c["robot"] == rid]
+        value = float(sum(c["value"] for c in mine))
+        busy = float(sum(c["t_busy_s"] for c in mine))
+        per_material = {m: sum(1 for c in mine if c["material"] == m) for m in materials}
+        for c in mine:
+            per_material.setdefault(c["material"], sum(1 for x in mine if x["material"] == c["material"]))
+        out.append(
+            {
+                "id": rid,
+                "model": model,
+                "sorted": len(mine),
+                "value": value,
+                "share_of_value": _ratio(value, float(sum(c["value"] for c in cubes if c["outcome"] == "sorted"))),
+                "picks_per_min": _ratio(60.0 * len(mine), span),
+                "value_per_min": _ratio(60.0 * value, span),
+                "busy_s": busy,
+                "utilisation": _ratio(busy, span),
+                "per_material": per_material,
+            }
+        )
     return out
 
 
@@ -219,13 +253,19 @@ def line_report(
     return {
         "format": REPORT_FORMAT,
         "scene": scene,
-        "robot": run.scene.robot.model,
+        "robot": ", ".join(r.model for r in run.robots),
         "motion": _motion(run),
         "planner": run.planner,
+        "policy": run.policy,
         "seed": run.seed,
         "duration_s": None if run.duration_s is None else float(run.duration_s),
         "count": run.count,
-        "kpi": kpi(cubes, materials),
+        "kpi": kpi(cubes, materials, robots=len(run.robots)),
+        "robots": robot_kpis(cubes, [(r.id, r.model) for r in run.robots], materials),
+        "zones": [
+            {"robots": [run.robots[a].id for a in z.robots], "from_m": z.lo, "to_m": z.hi} for z in run.zones
+        ],
+        "zone_waits": run.zone_waits,
         "cubes": cubes,
         "replans": replan_stats(run.replan_ms, budget_ms),
         "fallbacks": run.fallbacks,
@@ -289,6 +329,22 @@ def summary_table(report: Mapping[str, Any]) -> str:
         f"{_num(r['max_ms'])} ms; {r['over_budget']} over the {r['budget_ms']:g} ms budget"
         + (f"; exact fell back to ga {report['fallbacks']} times" if report["fallbacks"] else ""),
     ]
+    if len(report["robots"]) > 1:
+        lines.append(f"policy {report['policy']}; per robot (upstream first):")
+        rrows = [
+            [x["id"], x["model"], str(x["sorted"]), _pts(x["value"]), _num(x["picks_per_min"]),
+             "n/a" if x["utilisation"] is None else f"{x['utilisation'] * 100:.1f}%",
+             "n/a" if x["share_of_value"] is None else f"{x['share_of_value'] * 100:.1f}%"]
+            for x in report["robots"]
+        ]  # fmt: skip
+        lines += columns(
+            ["robot", "model", "sorted", "value", "picks/min", "utilisation", "share"], rrows, "llrrrrr"
+        )
+        if report["zones"]:
+            zs = "; ".join(
+                f"{'+'.join(z['robots'])} over {z['from_m']:.3f}-{z['to_m']:.3f} m" for z in report["zones"]
+            )
+            lines.append(f"shared zones: {zs}; {report['zone_waits']} picks waited for a zone or were set aside")
     h = report["hindsight"]
     if h is not None:
         if h["value"] is None:

@@ -95,6 +95,7 @@ class LineRun:
     starts: tuple[float, ...]  # s: aligned with `order`
     finishes: tuple[float, ...]  # s: aligned with `order`
     replan_ms: tuple[float, ...]  # wall time of every replan
+    replan_cubes: tuple[int, ...]  # cubes each replan planned over (all robots' under coordinated)
     fallbacks: int  # exact past its budget: planned by ga instead
     sim_s: float  # the last outcome is decided and every arm is free
     wall_s: float
@@ -187,6 +188,7 @@ def run_line(
     starts: list[float] = []
     finishes: list[float] = []
     replan_ms: list[float] = []
+    replan_cubes: list[int] = []
     holds: list[Hold] = []
     fallbacks = zone_waits = 0
     nxt = 0
@@ -260,6 +262,7 @@ def run_line(
             else:
                 decision = plan_alone(view, planner, plan_seed)
             replan_ms.append((time.perf_counter() - t0) * 1e3)
+            replan_cubes.append(view.n_cubes)
             fallbacks += decision.fallback
             first = decision.pick
             if first is None or not zones:
@@ -341,6 +344,7 @@ def run_line(
         starts=tuple(starts),
         finishes=tuple(finishes),
         replan_ms=tuple(replan_ms),
+        replan_cubes=tuple(replan_cubes),
         fallbacks=fallbacks,
         sim_s=float(sim_s),
         wall_s=time.perf_counter() - wall0,

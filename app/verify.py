@@ -874,6 +874,15 @@ def verify_program(
     return lines
 
 
+def check_cell_programs(
+    scene_dict: dict[str, Any], programs: dict[str, dict[str, Any]], **options: Any
+) -> list[str]:
+    """Failures across the programs of a cell of several robots: `app.verify_cell.check_cell_programs`."""
+    from app.verify_cell import check_cell_programs as check  # it builds on this module
+
+    return check(scene_dict, programs, **options)
+
+
 def verify_file(path: str | Path, *, scene: str | Path | None = None) -> tuple[int, list[str]]:
     """Verify a program file, against the real scene file `scene` if given; (exit code, lines) for the CLI.
 

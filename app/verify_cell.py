@@ -252,7 +252,7 @@ def _program_path(folder: Path, given: str, field: str, source: str) -> Path:
 
 
 def _check_totals(manifest: dict[str, Any], programs: dict[str, dict[str, Any]]) -> list[str]:
-    """Per robot picked/value are its program's summary; the totals are their sums."""
+    """Per robot model, picked and value are the scene's and its program's summary; the totals are their sums."""
     lines = []
     picked_sum, value_sum = 0, 0.0
     for k, entry in enumerate(manifest["robots"]):
@@ -268,6 +268,13 @@ def _check_totals(manifest: dict[str, Any], programs: dict[str, dict[str, Any]])
             )
         picked_sum += entry["picked"]
         value_sum += entry["value"]
+    models = {r["id"]: r["model"] for r in manifest["scene"]["robots"]}
+    for k, entry in enumerate(manifest["robots"]):
+        if entry["model"] != models[entry["id"]]:
+            lines.append(
+                f"cell: robots[{k}] ({entry['id']}).model is {entry['model']!r}, but the scene's robot "
+                f"{entry['id']} is {models[entry['id']]!r}"
+            )
     totals = manifest["totals"]
     if totals["picked"] != picked_sum:
         lines.append(f"cell: totals.picked is {totals['picked']}, but the robots' picked add up to {picked_sum}")

@@ -251,6 +251,10 @@ def test_a_summary_or_total_that_does_not_add_up_fails(tmp_path):
         (lambda m: m["totals"].update(value=m["totals"]["value"] + 1e-8), "cell: totals.value is"),
         (lambda m: m["robots"][0].update(picked=2), "cell: robots[0] (r1).picked is 2, but its program picks 3"),
         (lambda m: m["robots"][0].update(value=value_r1 + 1), f"cell: robots[0] (r1).value is {value_r1 + 1:g}"),
+        (
+            lambda m: m["robots"][1].update(model="arm4"),
+            "cell: robots[1] (r2).model is 'arm4', but the scene's robot",
+        ),
     ):
         manifest = manifest_of(programs)
         tamper(manifest)
@@ -436,3 +440,21 @@ def test_check_cell_programs_wants_a_program_for_every_robot_of_the_scene():
     del programs["r2"]
     with pytest.raises(CellError, match=r"programs: robots \['r1'\] are not the scene's robots"):
         check_cell_programs(cell_scene(), programs)
+
+
+def test_the_cell_checks_import_nothing_of_the_planner_nor_its_model_of_the_world():
+    code = (
+        "import sys, app.verify_cell, app.collision; "
+        "print([m for m in ('placo', 'app.robot', 'app.scene', 'app.kinematics', 'app.problem', 'app.planning', "
+        "'app.simulate', 'app.frames', 'app.timing', 'app.line') if m in sys.modules])"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=REPO_ROOT)
+    assert out.stdout.strip() == "[]"
+
+
+def test_a_cell_manifest_takes_no_scene_file(tmp_path):
+    path = write_run(tmp_path)
+    code, lines = verify_file(path, scene=REPO_ROOT / "scenes" / "line-2.json")
+    assert code == EXIT_MALFORMED and lines == [
+        f"--scene: a cell manifest ({path}) carries its own scene; give no --scene"
+    ]

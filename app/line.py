@@ -501,7 +501,7 @@ def line_program(run: LineRun, robot_id: str | None = None, *, dt: float = LINE_
     ]
     if not elsewhere:
         return compile_program(sim, planner=record)
-    return compile_program(sim, planner=record, taken_elsewhere=elsewhere)  # type: ignore[call-arg]
+    return compile_program(sim, planner=record, taken_elsewhere=elsewhere)
 
 
 def line_programs(run: LineRun, *, dt: float = LINE_TRAJECTORY_DT) -> dict[str, Program]:

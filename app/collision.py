@@ -10,7 +10,8 @@ nearest. Like app.verify it imports nothing of the planner's world model (no pla
 app.scene, app.kinematics, app.problem, app.planning): verify proves the planner kept robots apart.
 
 Distances are signed, as coal gives them: positive apart, 0 touching, negative when the shapes overlap
-(about the penetration depth).
+(the penetration depth). A mesh is a BVH of its triangles: coal measures its surface, so a mesh wholly
+inside another shape reads as the depth of its triangles there, not of its volume.
 """
 
 from __future__ import annotations

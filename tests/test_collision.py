@@ -83,8 +83,8 @@ def test_a_mesh_link_measures_like_the_box_it_is(tmp_path):
     trimesh.creation.box(extents=[0.1, 0.1, 0.1]).export(tmp_path / "cube.stl")
     mesh = Body(_box_urdf(tmp_path, "mesh", '<mesh filename="cube.stl"/>'), base_xyz=[0, 0, 0], base_yaw=0.0)
     assert [s.name for s in mesh.link_shapes] == ["block:mesh0"]
-    d = distance_to_box(mesh, np.array([[0.0], [0.25]]), [0.3, 0.0, 0.0], [0.2, 0.2, 0.2])
-    assert d == pytest.approx([0.15, 0.0], abs=1e-6)  # 300 - 100 - 50 mm, then touching
+    d = distance_to_box(mesh, np.array([[0.0], [0.15], [0.17]]), [0.3, 0.0, 0.0], [0.2, 0.2, 0.2])
+    assert d == pytest.approx([0.15, 0.0, -0.02], abs=1e-6)  # 300 - 100 - 50 mm, touching, 20 mm in
 
 
 def test_distance_to_a_bin_beside_the_tool_is_the_gap_and_negative_through_the_body():

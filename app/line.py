@@ -43,6 +43,7 @@ LINE_TRAJECTORY_DT = 0.02  # s: a 10-minute run's program stays a few MB (README
 MAX_DURATION_S = 86_400.0  # a day: a longer run is a mistake, not a question
 MAX_COUNT = 100_000
 SEED_MODULUS = 2**63  # planner seeds are seed + replan number, kept within what a seed may be
+NEVER = 1e9  # s: the free time of a robot that will pick nothing more (past every table's horizon)
 ZONE_RETRIES = 4  # a pick delayed for a held zone is re-timed at most this often before its cube is set aside
 
 # on_progress(cubes with an outcome, cubes fed so far, simulated time s)
@@ -251,10 +252,11 @@ def run_line(
             view = arm.problem.view(cands, start=Start(source=arm.source, t_free=t))
             if policy == "coordinated":
                 together = [c for c in known if c not in set_aside]
+                # Every robot from its own state; a robot that is done can take nothing (free too late).
                 views = [
-                    a.problem.view(together, start=Start(source=a.source, t_free=max(t, a.t_free)))
-                    if a is arm or not a.done
-                    else a.problem.view([], start=Start(source=a.source, t_free=max(t, a.t_free)))
+                    a.problem.view(
+                        together, start=Start(source=a.source, t_free=NEVER if a.done else max(t, a.t_free))
+                    )
                     for a in arms
                 ]
                 decision = plan_together(views, arm.n, plan_seed)

@@ -459,9 +459,9 @@ def _write_cell(folder: str, run, programs) -> int:
 
 def _cell_failures(manifest, programs) -> list[str]:
     """Cross-program failures (claims, collisions, totals) by the independent checker of app.verify."""
-    from app.verify import check_cell_programs
+    from app.verify_cell import check_cell_programs
 
-    return check_cell_programs(manifest["scene"], programs)
+    return check_cell_programs(manifest["scene"], programs, clearance_m=manifest["clearance_m"])
 
 
 def cmd_serve(args: argparse.Namespace) -> int:

@@ -1,15 +1,16 @@
 """Shared zones of a several-robot line: where two robots can reach the same stretch of belt, one at a time.
 
-Why a zone and not a path planner: industrial lines keep robots apart the same way, with an interlock on
-the stretch both can reach, and it needs nothing but the planner's own tables. Each robot's reach along
-the belt is the stretch its tool tracks cubes over (descent, grip and lift of every feasible pick, on
-probe paths across the feed's lateral range), widened by BODY_MARGIN_M for the arm around the tool. Two
-robots whose widened stretches overlap share that overlap as a zone. A pick uses a zone when its own
-tracking stretch, widened the same way, meets it; it holds the zone from the moment it leaves its bin
-(start of the MoveJ) until its cube is over its own bin (release), since the arm may sweep anywhere
-between. A pick may not hold a zone while another robot's committed pick holds it: the line delays it
-(the arm waits at its bin) or picks another cube. The robots' bodies are then checked, sample by sample,
-against the URDF geometry (app.collision): the zone is the rule, the check is the proof.
+Why a zone and not a path planner: industrial lines keep robots apart the same way, with an interlock on the
+stretch both can reach, and it needs nothing but the planner's own tables. Each robot's reach along the belt
+is the stretch its arm sweeps over (every link and the tool, along both MoveJs and the tracked descent, grip
+and lift of feasible picks on probe paths across the belt), widened by BODY_MARGIN_M for the links' width.
+Two robots whose widened stretches overlap share that overlap as a zone. A pick uses a zone when its own
+sweep, widened the same way, meets it; it holds the zone from the moment it leaves its bin (start of the
+MoveJ) until it has let its cube go over its own bin (end of the release dwell), since the arm may sweep
+anywhere between; each robot's bins stand on its own side, away from the zone. A pick may not hold a zone
+while another robot's committed pick holds it: the line delays it (the arm waits at its bin) or picks
+another cube. The robots' bodies are then checked, sample by sample, against the URDF geometry
+(app.collision): the zone is the rule, the check is the proof.
 """
 
 from __future__ import annotations
@@ -20,7 +21,10 @@ import numpy as np
 
 from app.problem import Problem
 
-BODY_MARGIN_M = 0.12  # m along the belt: the arm's width around the tool (links, quill, gantry carriage)
+# m along the belt around the swept link origins: half the widest link (scara4's 0.11 m shoulder,
+# gantry4's 0.12 m carriage) plus the 10 mm clearance and a few mm for the poses between samples
+BODY_MARGIN_M = 0.08
+SWEEP_SAMPLES = 8  # poses along each MoveJ of a pick
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -42,18 +46,34 @@ class Hold:
     t1: float
 
 
-def reach_stretch(problem: Problem) -> tuple[float, float] | None:
-    """[lo, hi] m along the belt that the tool tracks over in the problem's feasible picks (None: none)."""
+def pick_sweep(problem: Problem, source: int, cube: int, k: int) -> tuple[float, float]:
+    """[lo, hi] m along the belt that the arm (every link origin and the tool) sweeps over in one pick:
+    the MoveJ from `source` to above the cube, the tracked descent, grip and lift, the MoveJ to its bin.
+
+    A MoveJ is a straight line in joint space whatever its timing, so SWEEP_SAMPLES poses along it bound
+    where the arm goes (a SCARA's elbow swings wide of the line between its tool's end points).
+    """
+    q_from = problem.q_sources[source]
+    q_desc = problem.q_above_at(cube, k - problem.n_desc)
+    q_lift = problem.q_above_at(cube, k + problem.n_grip + problem.n_lift)
+    q_bin = problem.q_bins[int(problem.cube_bin[cube])]
+    s = np.linspace(0.0, 1.0, SWEEP_SAMPLES)[:, None]
+    qs = np.vstack([q_from + s * (q_desc - q_from), q_lift + s * (q_bin - q_lift)])
+    points = problem.kin.arm_points(qs).reshape(-1, 3)
+    along = problem.scene.conveyor.along(points)
+    return float(along.min()), float(along.max())
+
+
+def reach_stretch(problem: Problem, every: int = 5) -> tuple[float, float] | None:
+    """[lo, hi] m along the belt the arm sweeps over in the problem's feasible picks (None: none):
+    every `every`-th feasible contact of each cube, from every source."""
     lo, hi = np.inf, -np.inf
     for i in range(problem.n_cubes):
-        valid = problem.valid[i]
-        if not valid.any():
-            continue
-        ks = np.flatnonzero(valid)
-        t0 = (ks[0] - problem.n_desc) * problem.dt
-        t1 = (ks[-1] + problem.n_grip + problem.n_lift) * problem.dt
-        along = problem.scene.conveyor.along(problem.scene.p_world_cube_of(problem.cubes[i], np.array([t0, t1])))
-        lo, hi = min(lo, float(along.min())), max(hi, float(along.max()))
+        ks = np.flatnonzero(problem.valid[i])[::every]
+        for k in ks:
+            for source in range(len(problem.q_sources)):
+                a, b = pick_sweep(problem, source, i, int(k))
+                lo, hi = min(lo, a), max(hi, b)
     return (lo, hi) if lo <= hi else None
 
 
@@ -70,13 +90,6 @@ def shared_zones(stretches: list[tuple[float, float] | None]) -> tuple[Zone, ...
             if lo < hi:
                 zones.append(Zone(robots=(a, b), lo=lo, hi=hi))
     return tuple(zones)
-
-
-def pick_stretch(problem: Problem, cube: int, k: int) -> tuple[float, float]:
-    """[lo, hi] m along the belt the tool tracks over in the pick of `cube` with contact at grid index k."""
-    t = np.array([k - problem.n_desc, k + problem.n_grip + problem.n_lift]) * problem.dt
-    along = problem.scene.conveyor.along(problem.scene.p_world_cube_of(problem.cubes[cube], t))
-    return float(along.min()), float(along.max())
 
 
 def zones_of_pick(zones: tuple[Zone, ...], robot: int, stretch: tuple[float, float]) -> frozenset[int]:
@@ -96,7 +109,7 @@ __all__ = [
     "Hold",
     "Zone",
     "free_from",
-    "pick_stretch",
+    "pick_sweep",
     "reach_stretch",
     "shared_zones",
     "zones_of_pick",

@@ -183,6 +183,29 @@ class Kinematics:
         qs = np.asarray(qs, dtype=float)
         return np.array([self.fk(q)[:3, 3] for q in qs]).reshape(len(qs), 3)
 
+    def arm_points(self, qs: np.ndarray) -> np.ndarray:
+        """(N, L, 3) m world origins of every link and the tool for joint vectors (N, 4), by placo.
+
+        For the planner's own geometry (where an arm sweeps: the line's shared zones), so it is fast
+        (placo, about 20 us a pose); yourdfpy's `fk` stays the independent check of the IK.
+        """
+        qs = np.atleast_2d(np.asarray(qs, dtype=float))
+        frames = self._link_frames()
+        out = np.empty((len(qs), len(frames), 3))
+        for n, q in enumerate(qs):
+            for name, value in zip(self.robot.joint_names, q, strict=True):
+                self._placo.set_joint(name, float(value))
+            self._placo.update_kinematics()
+            for m, frame in enumerate(frames):
+                out[n, m] = self._placo.get_T_world_frame(frame)[:3, 3]
+        # placo's world is the robot's base frame (IK targets are given in it)
+        return (out.reshape(-1, 3) @ self.T_world_base[:3, :3].T + self._p_world_base).reshape(out.shape)
+
+    def _link_frames(self) -> list[str]:
+        if not hasattr(self, "_frames"):
+            self._frames = [*self._urdf.link_map, self.robot.tool_frame]
+        return self._frames
+
     def link_poses(self, q: np.ndarray) -> dict[str, np.ndarray]:
         """World (4, 4) pose of every link for `q`: what a viewer needs to draw the arm."""
         self._urdf.update_cfg(np.asarray(q, dtype=float))

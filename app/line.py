@@ -28,9 +28,10 @@ from typing import Any
 
 import numpy as np
 
+from app.collision import CLEARANCE_M
 from app.errors import SceneError
 from app.feed import arrival_time, cube_dict, detect_time, stream
-from app.interlock import Hold, Zone, free_from, pick_stretch, reach_stretch, shared_zones, zones_of_pick
+from app.interlock import Hold, Zone, free_from, pick_sweep, reach_stretch, shared_zones, zones_of_pick
 from app.planning import PLANNER_NAMES, PlannerError, run_planner
 from app.policy import DEFAULT_POLICY, POLICIES, material_split, plan_alone, plan_together
 from app.problem import HOME, Pick, Problem, ProblemSettings, Start
@@ -38,7 +39,6 @@ from app.program import Program, compile_program
 from app.scene import Cube, Scene
 from app.simulate import simulate
 
-CLEARANCE_M = 0.010  # m: robots never come closer (checked by app.collision on every run's programs)
 LINE_TRAJECTORY_DT = 0.02  # s: a 10-minute run's program stays a few MB (README, "The line")
 MAX_DURATION_S = 86_400.0  # a day: a longer run is a mistake, not a question
 MAX_COUNT = 100_000
@@ -302,9 +302,9 @@ def run_line(
             t_release=first.t_release, t_outcome=first.t_release,
         )  # fmt: skip
         if zones:
-            used = zones_of_pick(zones, arm.n, pick_stretch(view, first.cube, first.k))
+            used = zones_of_pick(zones, arm.n, pick_sweep(view, first.source, first.cube, first.k))
             if used:
-                holds.append(Hold(robot=arm.n, zones=used, t0=first.t_start, t1=first.t_release))
+                holds.append(Hold(robot=arm.n, zones=used, t0=first.t_start, t1=first.t_finish))
                 holds[:] = [h for h in holds if h.t1 > t]  # a hold over before now can clash with nothing
         order.append(cid)
         arm.order.append(cid)
@@ -364,8 +364,8 @@ def _clear_of_holds(
 ) -> Pick | None:
     """`pick`, or the same cube's pick delayed until the zones it uses are free; None if that fails."""
     for _ in range(ZONE_RETRIES):
-        used = zones_of_pick(zones, arm.n, pick_stretch(view, pick.cube, pick.k))
-        free = free_from(holds, arm.n, used, pick.t_start, pick.t_release) if used else None
+        used = zones_of_pick(zones, arm.n, pick_sweep(view, pick.source, pick.cube, pick.k))
+        free = free_from(holds, arm.n, used, pick.t_start, pick.t_finish) if used else None
         if free is None:
             return pick
         later = view.decode([pick.cube], not_before=[free]).picks
@@ -503,7 +503,7 @@ def line_program(run: LineRun, robot_id: str | None = None, *, dt: float = LINE_
     ]
     if not elsewhere:
         return compile_program(sim, planner=record)
-    return compile_program(sim, planner=record, taken_elsewhere=elsewhere)  # type: ignore[call-arg]
+    return compile_program(sim, planner=record, taken_elsewhere=elsewhere)
 
 
 def line_programs(run: LineRun, *, dt: float = LINE_TRAJECTORY_DT) -> dict[str, Program]:

@@ -103,7 +103,6 @@ def _joint_vector(spec: dict, key: str, where: str, *, lower: float, upper: floa
     return np.asarray(value, dtype=float)
 
 
-
 def _jerk_limits(spec: dict, where: str) -> np.ndarray | None:
     """robot.json "jerk_limits" as (4,) floats, None when absent; positivity is checked when jerk is asked for."""
     if spec.get("jerk_limits") is None:

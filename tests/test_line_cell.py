@@ -13,7 +13,7 @@ from app.scene import load_scene, scene_from_dict
 
 LINE2 = json.loads((SCENES_DIR / "line-2.json").read_text())
 SCARA = json.loads((ROBOTS_DIR / "scara4" / "robot.json").read_text())
-BODY_MARGIN_M = 0.12  # the interlock's widening of each pick's stretch of belt, restated
+BODY_MARGIN_M = 0.08  # the interlock's widening of each pick's sweep along the belt, restated
 
 
 @pytest.fixture(scope="module")
@@ -69,6 +69,8 @@ def _pick_stretch(scene, cube, t_grip, dt_desc, dt_after):
 
 
 def test_no_two_robots_hold_a_shared_zone_at_once(run):
+    # A pick's sweep holds at least the stretch its tool tracks the cube over: picks whose tracked stretch
+    # meets the zone must never overlap in time (from leaving the bin to the end of the release dwell).
     assert run.zones, "line-2's robots share a stretch of belt"
     data = run.scene.data
     cubes = {c["id"]: c for c in data["cubes"]}
@@ -81,7 +83,7 @@ def test_no_two_robots_hold_a_shared_zone_at_once(run):
             lo, hi = _pick_stretch(data, cubes[cid], c.t_grip, SCARA["approach_time_s"], after)
             for z in run.zones:
                 if lo - BODY_MARGIN_M < z.hi and hi + BODY_MARGIN_M > z.lo:
-                    holds.append((r.id, start, c.t_release))
+                    holds.append((r.id, start, c.t_release + SCARA["release_dwell_s"]))
     assert len({h[0] for h in holds}) == 2  # both robots worked in the zone
     clashes = [(a, b) for a in holds for b in holds if a[0] < b[0] and a[1] < b[2] - 1e-9 and b[1] < a[2] - 1e-9]
     assert clashes == []

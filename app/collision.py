@@ -148,6 +148,19 @@ def _shapes_of(urdf: yourdfpy.URDF, folder: Path, source: str) -> tuple[Shape, .
     return tuple(shapes)
 
 
+@dataclass(frozen=True, kw_only=True)
+class Payload:
+    """Cubes a body carries: at sample m cube[m] of edge size[m] (m) at T_frame_cube[m] (4, 4) in link `frame`.
+
+    size 0 (and cube "") where nothing is carried. `min_distance` measures them as part of the body.
+    """
+
+    frame: str  # the link the cube hangs from (the tool frame)
+    size: np.ndarray  # (M,) m
+    T_frame_cube: np.ndarray  # (M, 4, 4)
+    cube: tuple[str, ...]  # (M,) the carried cube's id, for the failure line
+
+
 class Body:
     """A robot's collision body: its URDF's shapes, placed at a base pose, posed for joint samples q (M, n).
 
@@ -226,24 +239,56 @@ class Body:
         T_link = np.stack([links[s.link] for s in self.link_shapes], axis=1)  # (M, S, 4, 4)
         return T_link @ self._T_link_shape[None]
 
-    def _posed(self, q: np.ndarray) -> _Posed:
-        """The shapes at joint samples q (M, n): their links' poses and bounding spheres, shape poses on demand."""
+    def _posed(self, q: np.ndarray, payload: Payload | None = None) -> _Posed:
+        """The shapes at joint samples q (M, n): their links' poses and bounding spheres, shape poses on demand.
+
+        A payload adds one shape slot: the cube carried at each sample, absent where none is.
+        """
         links = self.link_poses(q)
         names = list(dict.fromkeys(s.link for s in self.link_shapes))
         M = len(next(iter(links.values())))
-        T_links = np.stack([links[n] for n in names], axis=1) if names else np.zeros((M, 0, 4, 4))
-        link_of = np.array([names.index(s.link) for s in self.link_shapes], dtype=int)
-        centres = np.empty((M, len(self.link_shapes), 3))
-        for k, (shape, li) in enumerate(zip(self.link_shapes, link_of.tolist(), strict=True)):
-            c_link = shape.T_link_shape[:3, :3] @ shape.center_shape + shape.T_link_shape[:3, 3]
+        poses = [links[n] for n in names]
+        shapes: list[tuple[str, Any, int, np.ndarray, np.ndarray, float]] = [
+            (s.name, s.geometry, names.index(s.link), s.T_link_shape, s.center_shape, s.radius)
+            for s in self.link_shapes
+        ]
+        variants: dict[int, tuple[np.ndarray, list[Any], list[str]]] = {}
+        present = np.ones((M, len(shapes) + (payload is not None)), dtype=bool)
+        if payload is not None:
+            who = self.name or self.urdf_path
+            if payload.frame not in links:
+                raise CollisionError(f"{who}: payload frame {payload.frame!r} is not a link")
+            size = np.asarray(payload.size, dtype=float)
+            if size.shape != (M,) or np.asarray(payload.T_frame_cube).shape != (M, 4, 4) or len(payload.cube) != M:
+                raise CollisionError(f"{who}: payload: size, T_frame_cube and cube must hold {M} samples")
+            # one shape slot whose cube changes from pick to pick; its sphere is the largest cube's
+            keys = sorted({(payload.cube[m], float(size[m])) for m in np.flatnonzero(size > 0).tolist()})
+            which = {key: k for k, key in enumerate(keys)}
+            index = np.array([which.get((payload.cube[m], float(size[m])), 0) for m in range(M)], dtype=int)
+            geoms = [coal.Box(edge, edge, edge) for _, edge in keys]
+            labels = [f"carried cube {cid} ({edge * 1e3:.0f} mm)" for cid, edge in keys]
+            variants[len(shapes)] = (index, geoms, labels)
+            poses.append(links[payload.frame] @ payload.T_frame_cube)
+            present[:, len(shapes)] = size > 0  # nothing carried: the slot's pairs are left out
+            radius = float(size.max()) * math.sqrt(3) / 2
+            shapes.append(
+                ("carried cube", geoms[0] if geoms else None, len(poses) - 1, np.eye(4), np.zeros(3), radius)
+            )
+        T_links = np.stack(poses, axis=1) if poses else np.zeros((M, 0, 4, 4))
+        centres = np.empty((M, len(shapes), 3))
+        for k, (_, _, li, T_ls, c_shape, _) in enumerate(shapes):
+            c_link = T_ls[:3, :3] @ c_shape + T_ls[:3, 3]
             centres[:, k] = T_links[:, li, :3, :3] @ c_link + T_links[:, li, :3, 3]
         return _Posed(
-            geoms=[s.geometry for s in self.link_shapes],
+            names=[x[0] for x in shapes],
+            present=present,
+            geoms=[x[1] for x in shapes],
+            variants=variants,
             T_links=T_links,
-            link_of=link_of,
-            T_link_shape=self._T_link_shape,
+            link_of=np.array([x[2] for x in shapes], dtype=int),
+            T_link_shape=np.array([x[3] for x in shapes]).reshape(-1, 4, 4),
             centres=centres,
-            radii=self.radii,
+            radii=np.array([x[5] for x in shapes], dtype=float),
         )
 
 
@@ -251,12 +296,25 @@ class Body:
 class _Posed:
     """A set of shapes at M samples: link poses (M, L, 4, 4), each shape's link and pose on it, spheres."""
 
+    names: list[str]
+    present: np.ndarray  # (M, S) bool: the shape is there at that sample (a carried cube only while carried)
     geoms: list[Any]
+    variants: dict[
+        int, tuple[np.ndarray, list[Any], list[str]]
+    ]  # shape -> per-sample geometry (M,), geometries, names
     T_links: np.ndarray  # (M, L, 4, 4) world
     link_of: np.ndarray  # (S,) index into T_links' links
     T_link_shape: np.ndarray  # (S, 4, 4)
     centres: np.ndarray  # (M, S, 3) m world bounding sphere centres
     radii: np.ndarray  # (S,) m
+
+    def geometry(self, s: int, m: int) -> Any:
+        """The coal geometry of shape s at sample m."""
+        return self.variants[s][1][self.variants[s][0][m]] if s in self.variants else self.geoms[s]
+
+    def name(self, s: int, m: int) -> str:
+        """The name of shape s at sample m."""
+        return self.variants[s][2][self.variants[s][0][m]] if s in self.variants else self.names[s]
 
     def T(self, m: np.ndarray, s: np.ndarray) -> np.ndarray:
         """(K, 4, 4) world pose of shape s[k] at sample m[k]."""
@@ -282,7 +340,9 @@ def _nearest(a: _Posed, b: _Posed, exact_below: float) -> tuple[np.ndarray, np.n
     for m0 in range(0, M, PREFILTER_BLOCK):
         block = slice(m0, m0 + PREFILTER_BLOCK)
         gap = a.centres[block, :, None, :] - b.centres[block, None, :, :]
-        lower[block] = np.sqrt(np.einsum("mabk,mabk->mab", gap, gap)).reshape(-1, A * B) - radii
+        bound = np.sqrt(np.einsum("mabk,mabk->mab", gap, gap)) - radii.reshape(A, B)
+        bound[~(a.present[block, :, None] & b.present[block, None, :])] = math.inf  # a shape not there
+        lower[block] = bound.reshape(-1, A * B)
     nearest_bound = np.argmin(lower, axis=1)
     ia[:], ib[:] = np.divmod(nearest_bound, B)
     d[:] = lower[np.arange(M), nearest_bound]  # a lower bound, replaced below wherever it is under exact_below
@@ -290,7 +350,11 @@ def _nearest(a: _Posed, b: _Posed, exact_below: float) -> tuple[np.ndarray, np.n
     order = np.argsort(lower[rows], axis=1, kind="stable")
     sorted_lower = np.take_along_axis(lower[rows], order, axis=1)
     best = np.full(len(rows), math.inf)  # the nearest exact distance found so far, per row
-    computers = [[coal.ComputeDistance(ga, gb) for gb in b.geoms] for ga in a.geoms]
+    fixed = [[i not in a.variants and j not in b.variants for j in range(B)] for i in range(A)]
+    computers = [
+        [coal.ComputeDistance(ga, gb) if fixed[i][j] else None for j, gb in enumerate(b.geoms)]
+        for i, ga in enumerate(a.geoms)
+    ]
     request, result = coal.DistanceRequest(), coal.DistanceResult()
     identity, tf = coal.Transform3s(), coal.Transform3s()
     for rank in range(A * B):
@@ -303,11 +367,14 @@ def _nearest(a: _Posed, b: _Posed, exact_below: float) -> tuple[np.ndarray, np.n
         T_rel = np.linalg.inv(a.T(m_all, i_all)) @ b.T(m_all, j_all)
         R_rel, p_rel = np.ascontiguousarray(T_rel[:, :3, :3]), np.ascontiguousarray(T_rel[:, :3, 3])
         found = np.empty(len(todo))
-        for k, (i, j) in enumerate(zip(i_all.tolist(), j_all.tolist(), strict=True)):
+        for k, (i, j, m) in enumerate(zip(i_all.tolist(), j_all.tolist(), m_all.tolist(), strict=True)):
             tf.setRotation(R_rel[k])
             tf.setTranslation(p_rel[k])
             result.clear()
-            computers[i][j](identity, tf, request, result)
+            if fixed[i][j]:
+                computers[i][j](identity, tf, request, result)
+            else:  # a carried cube: the geometry of the cube carried at this sample
+                coal.distance(a.geometry(i, m), identity, b.geometry(j, m), tf, request, result)
             found[k] = result.min_distance
         better = found < best[todo]
         best[todo[better]] = found[better]
@@ -321,23 +388,32 @@ def _nearest(a: _Posed, b: _Posed, exact_below: float) -> tuple[np.ndarray, np.n
 
 
 def min_distance(
-    a: Body, q_a: np.ndarray, b: Body, q_b: np.ndarray, *, exact_below: float = math.inf
+    a: Body,
+    q_a: np.ndarray,
+    b: Body,
+    q_b: np.ndarray,
+    *,
+    exact_below: float = math.inf,
+    payload_a: Payload | None = None,
+    payload_b: Payload | None = None,
 ) -> tuple[np.ndarray, tuple[str, str]]:
     """Per sample the smallest signed distance (M,) m between any shape of `a` and any of `b`.
 
-    q_a (M, n_a) and q_b (M, n_b) are the two robots' joints at the same M instants. Also returns the
-    names of the shape pair (of a, of b) at the sample where the two come closest. Negative on overlap.
-    A distance is exact where it is below `exact_below` (m); where it is not, the value returned is a
-    lower bound no smaller than `exact_below` (a clearance check needs no more, and skips coal there).
+    q_a (M, n_a) and q_b (M, n_b) are the two robots' joints at the same M instants; a payload is the
+    cubes a robot carries, measured as part of it. Also returns the names of the shape pair (of a, of
+    b) at the sample where the two come closest. Negative on overlap. A distance is exact where it is
+    below `exact_below` (m); where it is not, the value returned is a lower bound no smaller than
+    `exact_below` (a clearance check needs no more, and skips coal there).
     """
     q_a, q_b = a._q(q_a), b._q(q_b)
     if len(q_a) != len(q_b):
         raise CollisionError(f"q_b: {len(q_b)} samples for the {len(q_a)} of q_a")
-    d, ia, ib = _nearest(a._posed(q_a), b._posed(q_b), exact_below)
-    if not len(d) or not a.link_shapes or not b.link_shapes:
+    posed_a, posed_b = a._posed(q_a, payload_a), b._posed(q_b, payload_b)
+    d, ia, ib = _nearest(posed_a, posed_b, exact_below)
+    if not len(d) or not posed_a.names or not posed_b.names:
         return d, ("", "")
     m = int(np.argmin(d))
-    return d, (a.link_shapes[ia[m]].name, b.link_shapes[ib[m]].name)
+    return d, (posed_a.name(int(ia[m]), m), posed_b.name(int(ib[m]), m))
 
 
 def bodies_overlap_at(a: Body, q_a: np.ndarray, b: Body, q_b: np.ndarray, *, clearance: float = 0.0) -> bool:
@@ -367,6 +443,9 @@ def distance_to_box(
     T_box = np.broadcast_to(np.eye(4), (M, 1, 4, 4)).copy()
     T_box[:, 0, :3, 3] = center
     box = _Posed(
+        names=["box"],
+        present=np.ones((M, 1), dtype=bool),
+        variants={},
         geoms=[coal.Box(*size)],
         T_links=T_box,
         link_of=np.zeros(1, dtype=int),

@@ -13,13 +13,14 @@ app.verify, nothing here shares code with the planner's model of the world.
 from __future__ import annotations
 
 import copy
+import math
 import re
 from pathlib import Path, PurePosixPath
 from typing import Any
 
 import numpy as np
 
-from app.collision import CLEARANCE_M, Body, min_distance
+from app.collision import CLEARANCE_M, Body, Payload, min_distance
 from app.errors import SortCellError
 from app.jsonio import read_json, schema_error
 from app.program import ProgramError, load_program
@@ -188,6 +189,39 @@ def _bodies(scene: dict[str, Any], programs: dict[str, dict[str, Any]]) -> dict[
     return bodies
 
 
+def _payload(data: dict[str, Any], body: Body, q: np.ndarray, dt: float) -> Payload | None:
+    """The cubes a program carries, from each grip to its release, rigid on the tool as they were gripped.
+
+    At the grip the cube sits on the belt (axis-aligned with it) with its top face's centre at the tool;
+    from then on it moves with the tool frame. None when the program grips nothing.
+    """
+    scene = data["scene"]
+    sizes = {c["id"]: float(c["size"]) for c in scene["cubes"]}
+    direction = np.asarray(scene["conveyor"]["direction"], dtype=float)
+    direction = direction / np.linalg.norm(direction)
+    R_world_belt = np.column_stack([direction, [-direction[1], direction[0], 0.0], [0.0, 0.0, 1.0]])
+    frame = data["robot"]["tool_frame"]
+    size, T_frame_cube = np.zeros(len(q)), np.broadcast_to(np.eye(4), (len(q), 4, 4)).copy()
+    cube = [""] * len(q)
+    held: dict[str, int] = {}
+    for e in data["events"]:
+        n = min(int(math.ceil(float(e["t"]) / dt - 1e-6)), len(q) - 1)  # the first sample at or after the event
+        if e["type"] == "grip" and e["cube"] in sizes:
+            held[e["cube"]] = n
+        elif e["type"] == "release" and e["cube"] in held:
+            n_grip, edge = held.pop(e["cube"]), sizes[e["cube"]]
+            T_world_tool = body.link_poses(q[n_grip])[frame][0]
+            T_world_cube = np.eye(4)
+            T_world_cube[:3, :3] = R_world_belt
+            T_world_cube[:3, 3] = T_world_tool[:3, 3] - [0.0, 0.0, edge / 2]
+            size[n_grip:n] = edge
+            cube[n_grip:n] = [e["cube"]] * (n - n_grip)
+            T_frame_cube[n_grip:n] = np.linalg.inv(T_world_tool) @ T_world_cube
+    if not np.any(size > 0):
+        return None
+    return Payload(frame=frame, size=size, T_frame_cube=T_frame_cube, cube=tuple(cube))
+
+
 def _check_collisions(scene: dict[str, Any], programs: dict[str, dict[str, Any]], clearance_m: float) -> list[str]:
     """For every pair of robots, on the common time grid, min body distance >= clearance_m (one line per pair)."""
     dts = {rid: float(data["trajectory"]["dt"]) for rid, data in programs.items()}
@@ -201,12 +235,19 @@ def _check_collisions(scene: dict[str, Any], programs: dict[str, dict[str, Any]]
     for rid, data in programs.items():
         own = np.asarray(data["trajectory"]["q"], dtype=float)
         q[rid] = np.concatenate([own, np.repeat(own[-1:], n_samples - len(own), axis=0)])  # holds its last pose
+    payloads = {rid: _payload(programs[rid], bodies[rid], q[rid], dt) for rid in programs}
     lines = []
     ids = list(programs)
     for n, r1 in enumerate(ids):
         for r2 in ids[n + 1 :]:
             d, (shape_1, shape_2) = min_distance(
-                bodies[r1], q[r1], bodies[r2], q[r2], exact_below=max(EXACT_BELOW_M, 2 * clearance_m)
+                bodies[r1],
+                q[r1],
+                bodies[r2],
+                q[r2],
+                exact_below=max(EXACT_BELOW_M, 2 * clearance_m),
+                payload_a=payloads[r1],
+                payload_b=payloads[r2],
             )
             m = int(np.argmin(d))
             if d[m] < clearance_m - CLEARANCE_TOL:

@@ -12,6 +12,7 @@ from app.collision import (
     CLEARANCE_M,
     Body,
     CollisionError,
+    Payload,
     bodies_overlap_at,
     distance_to_box,
     min_distance,
@@ -176,3 +177,15 @@ def test_bad_input_names_what_is_wrong(tmp_path):
         distance_to_box(_scara(0.0), np.zeros((1, 4)), [0, 0, 0], [0.1, 0.0, 0.1])
     with pytest.raises(CollisionError, match="not a URI"):
         Body(_box_urdf(tmp_path, "uri", '<mesh filename="package://x/cube.stl"/>'), base_xyz=[0, 0, 0], base_yaw=0)
+
+
+def test_a_carried_cube_counts_only_while_it_is_carried(tmp_path):
+    box = _box_urdf(tmp_path, "box", '<box size="0.1 0.1 0.1"/>')
+    a = Body(box, base_xyz=[0.0, 0.0, 0.0], base_yaw=0.0)
+    b = Body(box, base_xyz=[0.4, 0.0, 0.0], base_yaw=0.0)
+    T_frame_cube = np.broadcast_to(np.eye(4), (2, 4, 4)).copy()
+    T_frame_cube[:, 0, 3] = 0.2  # a 100 mm cube beside a's block, from x 0.15 to 0.25 m
+    payload = Payload(frame="block", size=np.array([0.0, 0.1]), T_frame_cube=T_frame_cube, cube=("", "p"))
+    d, pair = min_distance(a, np.zeros((2, 1)), b, np.zeros((2, 1)), payload_a=payload)
+    assert d == pytest.approx([0.3, 0.1], abs=1e-9)  # block to block 400 - 100 mm; then cube to block 350 - 250
+    assert pair == ("carried cube p (100 mm)", "block:box0")

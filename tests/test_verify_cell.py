@@ -458,3 +458,28 @@ def test_a_cell_manifest_takes_no_scene_file(tmp_path):
     assert code == EXIT_MALFORMED and lines == [
         f"--scene: a cell manifest ({path}) carries its own scene; give no --scene"
     ]
+
+
+@pytest.mark.parametrize("carried, expected", [(False, []), (True, ["3.0 mm", "carried cube big (120 mm) of r1"])])
+def test_a_cube_a_robot_carries_is_part_of_its_body(carried, expected):
+    # both arms at zero face each other 15 mm apart; r1's tool (x 0.4 m, z 0.175 m) carries a 120 mm cube whose
+    # side (x 0.46 m) comes 475 - 12 - 460 = 3 mm from r2's suction cup (radius 12 mm, bottom at z 0.175 m)
+    programs, scene = _placed(cell_programs(), cell_scene(), 2 * (0.225 + 0.175 + 0.030) + 0.015, math.pi)
+    big = {"id": "big", "material": "metal", "xyz": [-0.6, 0.28, 0.08], "size": 0.12}
+    for node in (scene, programs["r1"]["scene"], programs["r2"]["scene"]):
+        node["cubes"].append(dict(big))
+    for p in programs.values():
+        p["trajectory"]["q"] = [[0.0, 0.0, 0.0, 0.0]] * 3
+        p["events"] = []
+    if carried:
+        programs["r1"]["events"] = [
+            {"type": "grip", "t": 0.0, "cube": "big"},
+            {"type": "release", "t": 0.02, "cube": "big", "bin": "metal"},
+        ]
+    programs["r1"]["summary"]["taken_elsewhere"] = []
+    programs["r2"]["summary"]["taken_elsewhere"] = (
+        [{"cube": "big", "robot": "r1", "t_grip": 0.0}] if carried else []
+    )
+    lines = check_cell_programs(scene, programs)
+    assert len(lines) == len(expected[:1])
+    assert all(text in lines[0] for text in expected)

@@ -9,6 +9,9 @@ pair from below by bounding spheres, so coal is asked about the few pairs per sa
 nearest. Like app.verify it imports nothing of the planner's world model (no placo, app.robot,
 app.scene, app.kinematics, app.problem, app.planning): verify proves the planner kept robots apart.
 
+A cube a robot carries (a Payload: from its grip to its release, rigid on the tool) is measured as part
+of that robot's body.
+
 Distances are signed, as coal gives them: positive apart, 0 touching, negative when the shapes overlap
 (the penetration depth). A mesh is a BVH of its triangles: coal measures its surface, so a mesh wholly
 inside another shape reads as the depth of its triangles there, not of its volume.

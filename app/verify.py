@@ -8,7 +8,9 @@ bug in the planner's world model cannot hide itself by passing through the same 
 program file, that scene and the robot model it names (robots/<model>/, or a user's folder by absolute
 path: its robot.json and URDF) are the whole input; with `reference` the scene is also compared with
 the real scene file. The program's URDF must be that model's: limits are always checked against the
-model itself. Each failed check is one line of text.
+model itself. Each failed check is one line of text. In a cell of several robots a program lists the
+cubes other robots grip (summary.taken_elsewhere): each leaves the belt at its t_grip, and this program
+must neither grip it nor start an approach onto it from then on; app.verify_cell checks the cell whole.
 """
 
 from __future__ import annotations

@@ -5,8 +5,9 @@ cell.json, naming the several-robot scene, each robot's program file and the tot
 valid alone (app.verify replays it); what only the cell as a whole can show is checked here: every
 program runs in the projection of the cell's scene for its robot, no cube is gripped by two robots
 nor approached after another robot took it, each program's summary.taken_elsewhere is exactly the
-others' grips, no two robots' bodies come within the clearance (coal, by app.collision, on a common
-time grid: a robot holds its last pose after its program ends), and the totals add up. Like
+others' grips, no two robots' bodies (with the cubes they carry) come within the clearance (coal, by
+app.collision, on a common time grid: a robot holds its last pose after its program ends), and the
+totals add up. Like
 app.verify, nothing here shares code with the planner's model of the world.
 """
 

@@ -46,35 +46,45 @@ class Hold:
     t1: float
 
 
-def pick_sweep(problem: Problem, source: int, cube: int, k: int) -> tuple[float, float]:
-    """[lo, hi] m along the belt that the arm (every link origin and the tool) sweeps over in one pick:
-    the MoveJ from `source` to above the cube, the tracked descent, grip and lift, the MoveJ to its bin.
+def pick_poses(problem: Problem, source: int, cube: int, k: int) -> np.ndarray:
+    """(2 * SWEEP_SAMPLES, 4) joint poses along one pick's two MoveJs: from `source` to above the cube (the
+    start of its tracked descent), and from the end of its lift to its bin.
 
-    A MoveJ is a straight line in joint space whatever its timing, so SWEEP_SAMPLES poses along it bound
-    where the arm goes (a SCARA's elbow swings wide of the line between its tool's end points).
+    A MoveJ is a straight line in joint space whatever its timing, so poses along it bound where the arm
+    goes (a SCARA's elbow swings wide of the line between its tool's end points).
     """
     q_from = problem.q_sources[source]
     q_desc = problem.q_above_at(cube, k - problem.n_desc)
     q_lift = problem.q_above_at(cube, k + problem.n_grip + problem.n_lift)
     q_bin = problem.q_bins[int(problem.cube_bin[cube])]
     s = np.linspace(0.0, 1.0, SWEEP_SAMPLES)[:, None]
-    qs = np.vstack([q_from + s * (q_desc - q_from), q_lift + s * (q_bin - q_lift)])
-    points = problem.kin.arm_points(qs).reshape(-1, 3)
+    return np.vstack([q_from + s * (q_desc - q_from), q_lift + s * (q_bin - q_lift)])
+
+
+def pick_sweep(problem: Problem, source: int, cube: int, k: int) -> tuple[float, float]:
+    """[lo, hi] m along the belt that the arm (every link origin and the tool) sweeps over in one pick."""
+    points = problem.kin.arm_points(pick_poses(problem, source, cube, k)).reshape(-1, 3)
     along = problem.scene.conveyor.along(points)
     return float(along.min()), float(along.max())
 
 
-def reach_stretch(problem: Problem, every: int = 5) -> tuple[float, float] | None:
-    """[lo, hi] m along the belt the arm sweeps over in the problem's feasible picks (None: none):
-    every `every`-th feasible contact of each cube, from every source."""
-    lo, hi = np.inf, -np.inf
+def reach_poses(problem: Problem, every: int = 10) -> np.ndarray:
+    """(M, 4) joint poses of the problem's feasible picks: every `every`-th feasible contact of each cube,
+    from every source (the probes of a line: where the arm can go at all)."""
+    poses = [np.asarray(problem.q_sources)]
     for i in range(problem.n_cubes):
-        ks = np.flatnonzero(problem.valid[i])[::every]
-        for k in ks:
+        for k in np.flatnonzero(problem.valid[i])[::every]:
             for source in range(len(problem.q_sources)):
-                a, b = pick_sweep(problem, source, i, int(k))
-                lo, hi = min(lo, a), max(hi, b)
-    return (lo, hi) if lo <= hi else None
+                poses.append(pick_poses(problem, source, i, int(k)))
+    return np.vstack(poses)
+
+
+def reach_stretch(problem: Problem, poses: np.ndarray) -> tuple[float, float] | None:
+    """[lo, hi] m along the belt the arm sweeps over at `poses` (reach_poses); None without a feasible pick."""
+    if len(poses) <= len(problem.q_sources):
+        return None
+    along = problem.scene.conveyor.along(problem.kin.arm_points(poses).reshape(-1, 3))
+    return float(along.min()), float(along.max())
 
 
 def shared_zones(stretches: list[tuple[float, float] | None]) -> tuple[Zone, ...]:
@@ -110,6 +120,8 @@ __all__ = [
     "Zone",
     "free_from",
     "pick_sweep",
+    "pick_poses",
+    "reach_poses",
     "reach_stretch",
     "shared_zones",
     "zones_of_pick",

@@ -31,7 +31,16 @@ import numpy as np
 from app.collision import CLEARANCE_M
 from app.errors import SceneError
 from app.feed import arrival_time, cube_dict, detect_time, stream
-from app.interlock import Hold, Zone, free_from, pick_sweep, reach_stretch, shared_zones, zones_of_pick
+from app.interlock import (
+    Hold,
+    Zone,
+    free_from,
+    pick_sweep,
+    reach_poses,
+    reach_stretch,
+    shared_zones,
+    zones_of_pick,
+)
 from app.planning import PLANNER_NAMES, PlannerError, run_planner
 from app.policy import DEFAULT_POLICY, POLICIES, material_split, plan_alone, plan_together
 from app.problem import HOME, Pick, Problem, ProblemSettings, Start
@@ -45,6 +54,7 @@ MAX_COUNT = 100_000
 SEED_MODULUS = 2**63  # planner seeds are seed + replan number, kept within what a seed may be
 NEVER = 1e9  # s: the free time of a robot that will pick nothing more (past every table's horizon)
 ZONE_RETRIES = 4  # a pick delayed for a held zone is re-timed at most this often before its cube is set aside
+NEAR_M = 0.2  # m: a bin farther than this from every link origin an arm reaches is out of its way
 
 # on_progress(cubes with an outcome, cubes fed so far, simulated time s)
 LineProgress = Callable[[int, int, float], None]
@@ -417,20 +427,25 @@ def _check_reach(scene: Scene, settings: ProblemSettings, drop_size: float) -> l
     """
     probes = _probes(scene)
     stretches: list[tuple[float, float] | None] = []
+    reached: list[tuple[Problem, np.ndarray]] = []
     last_along: float | None = None
     for n, r in enumerate(scene.robots):
         pr = Problem(scene.for_robot(r.id), settings=settings, cubes=probes, drop_size=drop_size)
-        stretch = reach_stretch(pr)
+        poses = reach_poses(pr) if len(scene.robots) > 1 else np.zeros((0, 4))
+        stretch = reach_stretch(pr, poses) if len(scene.robots) > 1 else None
         if stretch is None and len(scene.robots) > 1:
             raise SceneError(
                 f"{scene.source}: robots[{n}] ({r.id}): the {pr.robot.name} at "
                 f"{np.round(r.base_xyz, 3).tolist()} reaches no part of the belt"
             )
         stretches.append(stretch)
+        reached.append((pr, poses))
         reach = [pr.pickable_interval(i)[1] for i in range(pr.n_cubes) if pr.last_depart[i] >= 0]
         if reach:
             along = max(reach) * scene.conveyor.speed  # m along the belt of the last contact a probe allows
             last_along = along if last_along is None else max(last_along, along)
+    if len(scene.robots) > 1:
+        _check_bodies(scene, reached)
     camera = scene.camera if scene.feed is not None else None
     if camera is not None and last_along is not None and camera.at_m > last_along:
         who = f"the {pr.robot.name}" if len(scene.robots) == 1 else "any robot"
@@ -442,6 +457,46 @@ def _check_reach(scene: Scene, settings: ProblemSettings, drop_size: float) -> l
 
 
 CELL_FORMAT = "sortcell.cell/1"
+
+
+def _check_bodies(scene: Scene, reached: list[tuple[Problem, np.ndarray]]) -> None:
+    """Refuse two robots whose bodies overlap at rest (home), and a bin one robot's arm passes through
+    on its way (the poses of its probe picks: both MoveJs of picks across the belt, from every source)."""
+    from app.collision import Body, bodies_overlap_at, distance_to_box
+
+    bodies = [
+        Body(
+            pr.robot.urdf_path,
+            base_xyz=[float(x) for x in r.base_xyz],
+            base_yaw=r.base_yaw,
+            joint_names=pr.robot.joint_names,
+            name=r.id,
+        )
+        for r, (pr, _) in zip(scene.robots, reached, strict=True)
+    ]
+    for a in range(len(bodies)):
+        for b in range(a + 1, len(bodies)):
+            if bodies_overlap_at(bodies[a], reached[a][0].robot.home_q, bodies[b], reached[b][0].robot.home_q):
+                raise SceneError(
+                    f"{scene.source}: robots[{b}] ({scene.robots[b].id}): its body overlaps robot "
+                    f"{scene.robots[a].id}'s at rest (both at home)"
+                )
+    for a, (body, (pr, poses)) in enumerate(zip(bodies, reached, strict=True)):
+        points = pr.kin.arm_points(poses).reshape(-1, 3)
+        lo, hi = points.min(axis=0) - NEAR_M, points.max(axis=0) + NEAR_M
+        for b, other in enumerate(scene.robots):
+            if b == a:
+                continue
+            for n, bn in enumerate(other.bins):
+                half = bn.size_xyz / 2
+                if np.any(bn.center_xyz + half < lo) or np.any(bn.center_xyz - half > hi):
+                    continue  # far from everywhere the arm goes: coal need not look
+                d = distance_to_box(body, poses, bn.center_xyz.tolist(), bn.size_xyz.tolist())
+                if float(d.min()) < 0:
+                    raise SceneError(
+                        f"{scene.source}: robots[{b}].bins[{n}]: robot {scene.robots[a].id}'s arm passes "
+                        f"through robot {other.id}'s {bn.material} bin on its way to the belt"
+                    )
 
 
 def _clairvoyant(run: LineRun, robot_id: str) -> Problem:

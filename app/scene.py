@@ -210,7 +210,7 @@ class Scene:
         data["bins"] = entry["bins"]
         keys = ["format", "name", "description", "robot", "conveyor", "materials", "bins"]
         data = {k: data[k] for k in keys if k in data} | {k: v for k, v in data.items() if k not in keys}
-        return replace(self, robots=(r,), data=data)
+        return replace(self, robots=(r,), data=data, source=f"{self.source} (robot {robot_id})")
 
     def with_robots(self, robot_ids: Sequence[str]) -> Scene:
         """The same line with only these robots (in the scene's order): what a subset of them sorts."""

@@ -545,7 +545,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--motion", default=None, choices=MOTIONS, help="MoveJ profile (default: the robot's own)")
     p.set_defaults(func=cmd_plan)
 
-    p = sub.add_parser("verify", help="replay a robot program (or every program of a cell) independently and check it")
+    p = sub.add_parser("verify", help="replay a robot program (or a cell's programs) independently and check it")
     p.add_argument("program", help="a sortcell.program/1 JSON file, or a cell manifest (sortcell.cell/1)")
     p.add_argument("--scene", default=None, help="the real scene file: the program's cell must match it")
     p.set_defaults(func=cmd_verify)

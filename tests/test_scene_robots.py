@@ -26,9 +26,9 @@ def test_the_two_robot_line_loads_each_robot_with_its_own_bins_in_scene_order():
     sc = load_scene(SCENES_DIR / "line-2.json")
     assert sc.robot_ids == ("r1", "r2")
     assert [r.model for r in sc.robots] == ["scara4", "scara4"]
-    assert sc.robots[1].base_xyz.tolist() == [0.6, 0.0, 0.0]
+    assert sc.robots[1].base_xyz.tolist() == [0.7, 0.0, 0.0]
     assert [b.material for b in sc.robots[1].bins] == ["plastic", "wood", "metal"]
-    assert sc.robots[1].bins[0].center_xyz.tolist() == pytest.approx([0.34, 0.08, 0.03])
+    assert sc.robots[1].bins[0].center_xyz.tolist() == pytest.approx([0.96, 0.08, 0.03])
 
 
 def test_the_three_robot_line_mixes_models():
@@ -42,7 +42,7 @@ def test_each_robots_own_scene_is_a_valid_single_robot_file_with_every_cube_and_
     assert "robots" not in own.data and own.data["robot"]["id"] == "r2"
     assert own.data["bins"] == LINE2["robots"][1]["bins"]
     again = scene_from_dict(own.data, source="r2.json")  # valid on its own
-    assert again.robot.id == "r2" and np.allclose(again.robot.base_xyz, [0.6, 0.0, 0.0])
+    assert again.robot.id == "r2" and np.allclose(again.robot.base_xyz, [0.7, 0.0, 0.0])
     assert again.conveyor.length == sc.conveyor.length and again.feed == sc.feed
     with pytest.raises(SceneError, match="no robot with id 'r9'"):
         sc.for_robot("r9")
@@ -101,10 +101,10 @@ def test_more_than_four_robots_are_refused():
     for n in range(3):
         r = copy.deepcopy(data["robots"][1])
         r["id"] = f"x{n}"
-        shift = 0.6 * (n + 2)
+        shift = 0.7 * (n + 2)
         r["base_xyz"] = [shift, 0.0, 0.0]
         for b in r["bins"]:
-            b["center_xyz"][0] += shift - 0.6
+            b["center_xyz"][0] += shift - 0.7
         extra.append(r)
     data["robots"] += extra
     _bad(data, r"robots")

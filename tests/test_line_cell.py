@@ -161,3 +161,20 @@ def test_every_robots_program_replays_alone_and_the_programs_keep_apart_and_agre
         assert {t["cube"] for t in prog["summary"]["taken_elsewhere"]} == others
     assert check_cell_programs(run.scene.data, programs) == []
     assert sum(p["summary"]["total_value"] for p in programs.values()) == pytest.approx(run.value)
+
+
+def test_the_report_gives_each_robots_kpis_from_the_cube_log_and_keeps_its_schema(run):
+    from app.line_report import line_report, report_schema_error
+
+    report = line_report(run, scene="line-2.json")
+    assert report_schema_error(report) is None
+    assert report["policy"] == run.policy and [r["id"] for r in report["robots"]] == ["r1", "r2"]
+    span = max([c["t_outcome"] for c in report["cubes"]] + [c["t_free"] for c in report["cubes"] if c["t_free"]])
+    for r in report["robots"]:
+        mine = [c for c in report["cubes"] if c["robot"] == r["id"]]
+        assert r["sorted"] == len(mine) and r["value"] == pytest.approx(sum(c["value"] for c in mine))
+        assert r["picks_per_min"] == pytest.approx(60 * len(mine) / span)
+        assert r["utilisation"] == pytest.approx(sum(c["t_busy_s"] for c in mine) / span)
+    assert sum(r["value"] for r in report["robots"]) == pytest.approx(report["kpi"]["value"])
+    busy = sum(c["t_busy_s"] for c in report["cubes"])
+    assert report["kpi"]["utilisation"] == pytest.approx(busy / (2 * span))  # two robots share the span

@@ -43,7 +43,6 @@ import numpy as np
 
 from app.planning.base import GAParams, PlannerError, arrival_order, check_int
 from app.planning.ga import VALUE_LEVELS, GAOptions, ga
-from app.planning.heuristics import greedy, sequential, spt
 from app.planning.operators import insert_mutation, neighbourhood_maps, order_crossover, swap_mutation
 from app.problem import Decoded, Problem
 
@@ -67,6 +66,12 @@ class CellGAOptions(GAParams):
     def __post_init__(self) -> None:
         super().__post_init__()
         check_int("kicks", self.kicks, 0, 1000)
+
+
+# The line's replan preset (goal: p99 <= 50 ms with two robots and about 40 known cubes): the rule seeds,
+# one climb from the best of them and one generation, no kicks. On 40-cube two-robot cells it keeps about
+# 0.98 of the default's value at about a seventh of its time (benchmarks/bench_cell_planner.py).
+LINE_OPTIONS = CellGAOptions(population=8, generations=1, patience=1, kicks=0)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -204,17 +209,23 @@ def _move_maps(n: int) -> tuple[np.ndarray, np.ndarray, int]:
 
 def _robot_moves(cell: _Cell, r: int, seq: np.ndarray) -> dict[str, np.ndarray]:
     """Robot r's neighbourhood of `seq`, evaluated in one call: the sequence itself, every insert and swap
-    within it, every removal of one of its cubes, every insertion of another cube at every place."""
+    within it, every removal of one of its cubes, every insertion of another cube at every place, and every
+    replacement of one of its cubes by another cube at the same place."""
     n = len(seq)
     fixed, insert, n_within = _move_maps(n)
     ext = np.append(seq, -1)
     in_seq = np.zeros(cell.n, dtype=bool)
     in_seq[seq] = True
     others = np.flatnonzero(~in_seq)
-    # Insert cube c at place j: rows ordered (cube, place).
+    index = np.full(cell.n, -1)
+    index[others] = np.arange(len(others))
+    # Insert cube c at place j, and put c in place of the cube at p: rows ordered (cube, place).
     ins = np.where(insert[None] == n, others[:, None, None], ext[insert][None]).reshape(-1, n + 1)
-    v, e = cell.robot(r, np.vstack([ext[fixed], ins]))
-    a, b, c = 1, 1 + n_within, 1 + n_within + n
+    rep = np.full((len(others), n, n + 1), -1)
+    rep[:, :, :n] = seq
+    rep[:, np.arange(n), np.arange(n)] = others[:, None]
+    v, e = cell.robot(r, np.vstack([ext[fixed], ins, rep.reshape(-1, n + 1)]))
+    a, b, c, d = 1, 1 + n_within, 1 + n_within + n, 1 + n_within + n + len(ins)
     return {
         "base": np.array([v[0], e[0]]),
         "within": ext[fixed[a:b, :n]],
@@ -223,13 +234,17 @@ def _robot_moves(cell: _Cell, r: int, seq: np.ndarray) -> dict[str, np.ndarray]:
         "rem_v": v[b:c],
         "rem_e": e[b:c],
         "others": others,
-        "ins_v": v[c:].reshape(len(others), n + 1),
-        "ins_e": e[c:].reshape(len(others), n + 1),
+        "index": index,  # cube -> its row in `others` (-1: in the sequence)
+        "ins_v": v[c:d].reshape(len(others), n + 1),
+        "ins_e": e[c:d].reshape(len(others), n + 1),
+        "rep_v": v[d:].reshape(len(others), n),
+        "rep_e": e[d:].reshape(len(others), n),
     }
 
 
 def _climb(cell: _Cell, seqs: list[np.ndarray]) -> list[np.ndarray]:
-    """Best-improvement hill climbing over moves within a robot and moves of a cube to (another) robot."""
+    """Best-improvement hill climbing over moves within a robot, moves of a cube to (another) robot,
+    replacements of a robot's cube by another (taken from its owner, if any) and exchanges between robots."""
     seqs = [np.asarray(s, dtype=int) for s in seqs]
     moves: list[dict[str, np.ndarray]] = [{} for _ in range(cell.R)]
     changed = set(range(cell.R))
@@ -245,28 +260,40 @@ def _climb(cell: _Cell, seqs: list[np.ndarray]) -> list[np.ndarray]:
             owner[s] = r
             pos[s] = np.arange(len(s))
         best_fit, best_move = cur, None
-        for r, m in enumerate(moves):
-            bv, be = m["base"]
-            if len(m["within"]):
-                f = cell.fit(V - bv + m["within_v"], E - be + m["within_e"])
-                k = int(np.argmax(f))
-                if f[k] > best_fit + _EPS:
-                    best_fit, best_move = float(f[k]), ("within", r, k)
-            if len(m["others"]):
-                # Taking cube c from its owner q (if any) costs q's removal of c.
-                q = owner[m["others"]]
-                dv = np.zeros(len(q))
-                de = np.zeros(len(q))
-                for qq in range(cell.R):
-                    sel = q == qq
-                    if sel.any():
-                        mq = moves[qq]
-                        dv[sel] = mq["rem_v"][pos[m["others"][sel]]] - mq["base"][0]
-                        de[sel] = mq["rem_e"][pos[m["others"][sel]]] - mq["base"][1]
-                f = cell.fit(V - bv + dv[:, None] + m["ins_v"], E - be + de[:, None] + m["ins_e"])
+
+        def consider(f: np.ndarray, kind: str, r: int) -> None:
+            nonlocal best_fit, best_move
+            if f.size:
                 k = int(np.argmax(f))
                 if f.flat[k] > best_fit + _EPS:
-                    best_fit, best_move = float(f.flat[k]), ("insert", r, k)
+                    best_fit, best_move = float(f.flat[k]), (kind, r, k)
+
+        for r, m in enumerate(moves):
+            bv, be = m["base"]
+            consider(cell.fit(V - bv + m["within_v"], E - be + m["within_e"]), "within", r)
+            others = m["others"]
+            if not len(others):
+                continue
+            # Taking cube c from its owner q (if any) costs q's removal of c; in an exchange q puts the
+            # cube r gives up in c's place instead.
+            q = owner[others]
+            dv, de = np.zeros(len(q)), np.zeros(len(q))
+            xv = np.full((len(q), len(seqs[r])), -np.inf)
+            xe = np.zeros((len(q), len(seqs[r])))
+            for qq in range(cell.R):
+                sel = q == qq
+                if sel.any():
+                    mq = moves[qq]
+                    at = pos[others[sel]]
+                    dv[sel] = mq["rem_v"][at] - mq["base"][0]
+                    de[sel] = mq["rem_e"][at] - mq["base"][1]
+                    given = mq["index"][seqs[r]]  # the row of each of r's cubes among q's others
+                    xv[sel] = mq["rep_v"][given[None, :], at[:, None]] - mq["base"][0]
+                    xe[sel] = mq["rep_e"][given[None, :], at[:, None]] - mq["base"][1]
+            consider(cell.fit(V - bv + dv[:, None] + m["ins_v"], E - be + de[:, None] + m["ins_e"]), "insert", r)
+            consider(cell.fit(V - bv + dv[:, None] + m["rep_v"], E - be + de[:, None] + m["rep_e"]), "replace", r)
+            with np.errstate(invalid="ignore"):
+                consider(cell.fit(V - bv + xv + m["rep_v"], E - be + xe + m["rep_e"]), "exchange", r)
         if best_move is None:
             return seqs
         kind, r, k = best_move
@@ -274,14 +301,23 @@ def _climb(cell: _Cell, seqs: list[np.ndarray]) -> list[np.ndarray]:
         changed = {r}
         if kind == "within":
             seqs[r] = m["within"][k].copy()
-        else:
-            ci, j = divmod(k, len(seqs[r]) + 1)
-            c = int(m["others"][ci])
-            q = int(owner[c])
-            if q >= 0:
-                seqs[q] = np.delete(seqs[q], pos[c])
-                changed.add(q)
+            continue
+        width = len(seqs[r]) + (kind == "insert")
+        ci, j = divmod(k, width)
+        c = int(m["others"][ci])
+        q = int(owner[c])
+        if q >= 0:
+            changed.add(q)
+        if kind == "exchange":
+            seqs[q] = seqs[q].copy()
+            seqs[q][pos[c]] = seqs[r][j]
+        elif q >= 0:
+            seqs[q] = np.delete(seqs[q], pos[c])
+        if kind == "insert":
             seqs[r] = np.insert(seqs[r], j, c)
+        else:
+            seqs[r] = seqs[r].copy()
+            seqs[r][j] = c
         # Drop cubes a move made a robot skip: it spends no time on them, and another robot may take them.
         for rr in changed:
             seqs[rr] = np.array(_picked(cell.problems[rr], seqs[rr]), dtype=int)
@@ -311,30 +347,33 @@ def _dispatch(
 ) -> list[list[int]]:
     """Build the robots' plans one pick at a time: among every (robot, meetable allowed cube) pair,
     `choose(robot, cube, finish, value)` (arrays over the pairs) names the pair to commit."""
-    R = len(problems)
-    state = [(p.start.t_free, p.start.source) for p in problems]
+    robots = list(robots)
+    n = len(allowed)
+    every = np.arange(n)
     left = allowed.copy()
-    seqs: list[list[int]] = [[] for _ in range(R)]
-    while left.any():
-        cand = np.flatnonzero(left)
-        rr, cc, ff, vv = [], [], [], []
-        for r in robots:
-            t, s = state[r]
-            f, _ = problems[r].earliest_finish(np.full(len(cand), s), cand, np.full(len(cand), t))
-            ok = np.isfinite(f)
-            rr.append(np.full(int(ok.sum()), r))
-            cc.append(cand[ok])
-            ff.append(f[ok])
-            vv.append(problems[r].values[cand[ok]])
-        rob, cub, fin, val = (np.concatenate(x) for x in (rr, cc, ff, vv))
-        if not len(rob):
-            break
-        k = choose(rob, cub, fin, val)
-        r, c = int(rob[k]), int(cub[k])
+    seqs: list[list[int]] = [[] for _ in problems]
+    # Each robot's earliest finish of every cube; only the robot that just picked needs a new row.
+    finish = np.full((len(robots), n), np.inf)
+    values = np.array([problems[r].values for r in robots])
+    rob_of = np.repeat(np.array(robots), n)
+    cube_of = np.tile(every, len(robots))
+
+    def refresh(k: int, t: float, source: int) -> None:
+        finish[k] = problems[robots[k]].earliest_finish(np.full(n, source), every, np.full(n, t))[0]
+
+    for k, r in enumerate(robots):
+        refresh(k, problems[r].start.t_free, problems[r].start.source)
+    while True:
+        ok = (np.isfinite(finish) & left[None, :]).ravel()
+        if not ok.any():
+            return seqs
+        sel = np.flatnonzero(ok)
+        pick = sel[choose(rob_of[sel], cube_of[sel], finish.ravel()[sel], values.ravel()[sel])]
+        k, c = divmod(int(pick), n)
+        r = robots[k]
         seqs[r].append(c)
         left[c] = False
-        state[r] = (float(fin[k]), int(problems[r].cube_bin[c]) + 1)
-    return seqs
+        refresh(k, float(finish[k, c]), int(problems[r].cube_bin[c]) + 1)
 
 
 def _cell_spt(rob: np.ndarray, cub: np.ndarray, fin: np.ndarray, val: np.ndarray) -> int:
@@ -360,6 +399,7 @@ def _sub_rule(problem: Problem, allowed: np.ndarray, rule: str) -> list[int]:
     """A single-robot rule on the allowed cubes only."""
     if rule == "sequential":
         return _picked(problem, [i for i in arrival_order(problem) if allowed[i]])
+    # The same choices, ties included, as app.planning.heuristics.greedy and spt.
     choose = _cell_greedy if rule == "greedy" else _cell_spt
     return _dispatch([problem], [0], allowed, choose)[0]
 
@@ -368,23 +408,24 @@ def _seeds(cell: _Cell) -> list[list[list[int]]]:
     """Rule-made cell plans (robots' sequences) the GA starts from."""
     P, R, n = cell.problems, cell.R, cell.n
     out: list[list[list[int]]] = []
-    rules = (("sequential", sequential), ("greedy", greedy), ("spt", spt))
-    # The whole set to one robot, each rule.
+    rules = ("sequential", "greedy", "spt")
+    everything = np.ones(n, dtype=bool)
+    alone = {(r, name): _sub_rule(P[r], everything, name) for r in range(R) for name in rules}
+    # The whole set to one robot, each rule (the rest, at the end of robot 0's order, can only add value).
     for r in range(R):
-        for _, rule in rules:
+        for name in rules:
             seqs: list[list[int]] = [[] for _ in range(R)]
-            seqs[r] = _picked(P[r], rule(P[r]))
+            seqs[r] = alone[r, name]
             out.append(seqs)
     # Independent, upstream first: each robot runs the rule on what the robots upstream of it left.
-    for name, _ in rules:
+    for name in rules:
         left = np.ones(n, dtype=bool)
         seqs = [[] for _ in range(R)]
-        for r in _upstream_first(P):
-            seqs[r] = _sub_rule(P[r], left, name)
+        for k, r in enumerate(_upstream_first(P)):
+            seqs[r] = alone[r, name] if k == 0 else _sub_rule(P[r], left, name)
             left[seqs[r]] = False
         out.append(seqs)
     # Cell rules: every robot at once.
-    everything = np.ones(n, dtype=bool)
     out.append(_dispatch(P, range(R), everything, _cell_spt))
     out.append(_dispatch(P, range(R), everything, _cell_greedy))
     state = [(p.start.t_free, p.start.source) for p in P]
@@ -629,4 +670,4 @@ def solve_cell_exact(problems: Sequence[Problem], *, max_cubes: int = 14) -> Cel
     return _plan(problems, seqs, t0, ())
 
 
-__all__ = ["CellGAOptions", "CellPlan", "independent_plan", "plan_cell", "solve_cell_exact"]
+__all__ = ["LINE_OPTIONS", "CellGAOptions", "CellPlan", "independent_plan", "plan_cell", "solve_cell_exact"]

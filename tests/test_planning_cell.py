@@ -12,17 +12,21 @@ import pytest
 from app.paths import SCENES_DIR
 from app.planning import run_planner
 from app.planning.base import PlannerError
-from app.planning.cell import CellGAOptions, independent_plan, plan_cell, solve_cell_exact
-from app.problem import Problem, Start
+from app.planning.cell import LINE_OPTIONS, CellGAOptions, independent_plan, plan_cell, solve_cell_exact
+from app.problem import Problem, ProblemSettings, Start
 from app.scene import load_scene, random_scene_dict, scene_from_dict
 
-ADJACENT = 0.45  # m: the downstream scara4's reach starts about where the upstream one's ends
-OVERLAP = 0.3  # m: their reaches share about 0.1 m of belt
+# The scara4's reach along the belt is 0.31-0.55 m long depending on the lane (the cube's lateral offset).
+ADJACENT = 0.45  # m: the downstream reach starts about where the upstream one ends (far lane: a gap)
+OVERLAP = 0.3  # m: their reaches share 0.01-0.26 m of belt, by lane
 
 
 @functools.cache
-def cell(seed: int, n_cubes: int, shifts: tuple[float, ...] = (0.0, ADJACENT)) -> tuple[Problem, ...]:
-    """Robots of scenes/scara.json shifted downstream (bins with them) over one belt and the same random cubes."""
+def cell(
+    seed: int, n_cubes: int, shifts: tuple[float, ...] = (0.0, ADJACENT), last_dt: float | None = None
+) -> tuple[Problem, ...]:
+    """Robots of scenes/scara.json shifted downstream (bins with them) over one belt and the same random cubes;
+    `last_dt`: the last robot's own planning grid (s)."""
     template = load_scene(SCENES_DIR / "scara.json")
     data = random_scene_dict(seed=seed, n_cubes=n_cubes, template=template)
     out = []
@@ -32,7 +36,8 @@ def cell(seed: int, n_cubes: int, shifts: tuple[float, ...] = (0.0, ADJACENT)) -
         d["robot"]["base_xyz"][0] += dx
         for b in d["bins"]:
             b["center_xyz"][0] += dx
-        out.append(Problem(scene_from_dict(d, source=f"{d['name']}+{dx}")))
+        settings = ProblemSettings(grid_dt=last_dt) if dx == shifts[-1] else None
+        out.append(Problem(scene_from_dict(d, source=f"{d['name']}+{dx}"), settings=settings))
     return tuple(out)
 
 
@@ -78,16 +83,17 @@ def later(problems: tuple[Problem, ...], r: int, start: Start) -> tuple[Problem,
 
 # --------------------------------------------------------------------------------------------- exact
 @pytest.mark.parametrize(
-    ("seed", "n", "shifts", "late"),
+    ("seed", "n", "shifts", "late", "dt"),
     [
-        (0, 6, (0.0, ADJACENT), None),
-        (1, 6, (0.0, OVERLAP), None),
-        (2, 5, (0.0, 0.15), None),  # reaches mostly shared: who takes what is the whole question
-        (3, 6, (0.0, OVERLAP), Start(source=2, t_free=1.5)),  # the downstream robot busy, at its wood bin
+        (0, 6, (0.0, ADJACENT), None, None),
+        (1, 6, (0.0, OVERLAP), None, None),
+        (2, 5, (0.0, 0.15), None, None),  # reaches mostly shared: who takes what is the whole question
+        (3, 6, (0.0, OVERLAP), Start(source=2, t_free=1.5), None),  # the downstream robot busy, at its wood bin
+        (5, 6, (0.0, OVERLAP), None, 0.04),  # the downstream robot on a coarser grid than its own 0.02 s
     ],
 )
-def test_the_exact_cell_plan_equals_brute_force_over_every_assignment_and_order(seed, n, shifts, late):
-    problems = cell(seed, n, shifts)
+def test_the_exact_cell_plan_equals_brute_force_over_every_assignment_and_order(seed, n, shifts, late, dt):
+    problems = cell(seed, n, shifts, dt)
     if late is not None:
         problems = later(problems, 1, late)
     value, end_sum = brute_force(problems)
@@ -133,32 +139,34 @@ SHARE_SEEDS = [(s, ADJACENT) for s in range(10, 16)] + [(s, OVERLAP) for s in ra
 
 
 @functools.cache
-def share_results() -> list[tuple[float, float, float, tuple[tuple[int, ...], ...]]]:
-    """(GA value, exact value, best rule value, GA orders) on 12 ten-cube two-robot cells."""
+def share_results() -> list[tuple[float, float, float, tuple[tuple[int, ...], ...], float]]:
+    """(GA value, exact value, best rule value, GA orders, line preset value) on 12 ten-cube two-robot cells."""
     out = []
     for seed, dx in SHARE_SEEDS:
         problems = cell(seed, 10, (0.0, dx))
         ga = plan_cell(problems, seed=seed)
         rules = [independent_plan(problems, rule).value for rule in ("sequential", "greedy", "spt")]
         rules += [run_planner(p, rule).value for p in problems for rule in ("sequential", "greedy", "spt")]
-        out.append((ga.value, solve_cell_exact(problems).value, max(rules), ga.orders))
+        line = plan_cell(problems, seed=seed, options=LINE_OPTIONS).value
+        out.append((ga.value, solve_cell_exact(problems).value, max(rules), ga.orders, line))
     return out
 
 
 def test_the_cell_ga_reaches_the_exact_optimum_on_most_small_cells():
     results = share_results()
-    share = np.mean([ga >= exact - 1e-9 for ga, exact, _, _ in results])
+    share = np.mean([ga >= exact - 1e-9 for ga, exact, *_ in results])
     assert share >= 9 / 12  # measured 11 / 12 (benchmarks/bench_cell_planner.py: see the report)
-    assert np.mean([ga / exact for ga, exact, _, _ in results]) >= 0.98
+    assert np.mean([ga / exact for ga, exact, *_ in results]) >= 0.98
 
 
 def test_the_cell_ga_is_never_above_the_exact_optimum_nor_below_a_rule():
-    for ga, exact, rule, _ in share_results():
+    for ga, exact, rule, _, line in share_results():
         assert rule - 1e-9 <= ga <= exact + 1e-9
+        assert rule - 1e-9 <= line <= exact + 1e-9  # the line preset keeps every rule seed
 
 
 def test_no_cube_is_in_two_robots_orders_and_each_order_decodes_to_its_value():
-    for (seed, dx), (value, _, _, orders) in zip(SHARE_SEEDS, share_results(), strict=True):
+    for (seed, dx), (value, _, _, orders, _) in zip(SHARE_SEEDS, share_results(), strict=True):
         problems = cell(seed, 10, (0.0, dx))
         picked = [c for o in orders for c in o]
         assert len(picked) == len(set(picked))
@@ -185,8 +193,9 @@ def test_one_robot_plan_cell_is_the_single_robot_ga(seed):
 
 def test_the_same_seed_gives_the_same_plan():
     problems = cell(10, 10)
-    a, b = plan_cell(problems, seed=3), plan_cell(problems, seed=3)
-    assert a.orders == b.orders and a.history == b.history
+    for options in (None, LINE_OPTIONS):
+        a, b = plan_cell(problems, seed=3, options=options), plan_cell(problems, seed=3, options=options)
+        assert a.orders == b.orders and a.history == b.history
 
 
 def test_a_late_downstream_robot_leaves_more_to_the_upstream_one():
@@ -222,3 +231,65 @@ def test_bad_options_are_refused_by_name():
         CellGAOptions(kicks=-1)
     with pytest.raises(PlannerError, match="seed"):
         plan_cell(cell(0, 6), seed=-1)
+
+
+# ------------------------------------------------------------------------------------------- the climb
+def cell_score(problems, seqs) -> tuple[float, float]:
+    """(total value, -sum of end times) of the robots' sequences, by decoding each."""
+    ds = [p.decode(list(s)) for p, s in zip(problems, seqs, strict=True)]
+    end = sum(d.cycle_time if d.picks else p.start.t_free for p, d in zip(problems, ds, strict=True))
+    return round(sum(d.value for d in ds), 9), -end
+
+
+def neighbours(seqs: list[list[int]], n: int):
+    """Every plan one move away, written out by hand: an insert or swap within a robot; a cube (from its
+    robot or from nobody) inserted anywhere in another robot, or put in place of one of that robot's cubes;
+    two robots exchanging a cube each, in place."""
+    R = len(seqs)
+    owner = {c: r for r, s in enumerate(seqs) for c in s}
+    for r, s in enumerate(seqs):
+        for i, j in itertools.permutations(range(len(s)), 2):
+            moved = s[:i] + s[i + 1 :]
+            yield [x if q != r else moved[:j] + [s[i]] + moved[j:] for q, x in enumerate(seqs)]
+            swapped = list(s)
+            swapped[i], swapped[j] = s[j], s[i]
+            yield [x if q != r else swapped for q, x in enumerate(seqs)]
+    for c in range(n):
+        q = owner.get(c)
+        for r in range(R):
+            if r == q:
+                continue
+            rest = [[x for x in s if x != c] for s in seqs]
+            for j in range(len(seqs[r]) + 1):
+                yield [x if k != r else x[:j] + [c] + x[j:] for k, x in enumerate(rest)]
+            for p in range(len(seqs[r])):
+                yield [x if k != r else x[:p] + [c] + x[p + 1 :] for k, x in enumerate(rest)]
+                if q is not None:
+                    swapped = [list(x) for x in seqs]
+                    swapped[q][seqs[q].index(c)], swapped[r][p] = seqs[r][p], c
+                    yield swapped
+
+
+@pytest.mark.parametrize(
+    ("seed", "dx", "rule", "on"),
+    [
+        (30, ADJACENT, "greedy", 0),
+        (31, OVERLAP, "spt", 1),
+        (32, OVERLAP, "sequential", 0),
+        (33, 0.15, "greedy", 1),
+    ],
+)
+def test_the_climb_ends_where_no_single_move_written_out_by_hand_improves_the_plan(seed, dx, rule, on):
+    from app.planning.cell import _Cell, _climb
+
+    problems = cell(seed, 10, (0.0, dx))
+    start: list[list[int]] = [[], []]
+    start[on] = list(run_planner(problems[on], rule).order)  # everything on one robot
+    climbed = [[int(c) for c in s] for s in _climb(_Cell(problems), [np.array(s) for s in start])]
+    here = cell_score(problems, climbed)
+    assert here > cell_score(problems, start) and climbed[1 - on]  # it gave the other robot cubes
+    tried = 0
+    for other in neighbours(climbed, 10):
+        tried += 1
+        assert cell_score(problems, other) <= (here[0], here[1] + 1e-9), other
+    assert tried > 100

@@ -62,16 +62,18 @@ class CellGAOptions(GAParams):
     patience: int = 6
     local_search: bool = True
     kicks: int = 2  # per generation: perturb the best plan by two random moves, climb, keep if no worse
+    starts: int = 3  # climb from this many of the best distinct rule-made plans before the first generation
 
     def __post_init__(self) -> None:
         super().__post_init__()
         check_int("kicks", self.kicks, 0, 1000)
+        check_int("starts", self.starts, 1, 1000)
 
 
 # The line's replan preset (goal: p99 <= 50 ms with two robots and about 40 known cubes): the rule seeds,
 # one climb from the best of them and one generation, no kicks. On 40-cube two-robot cells it keeps about
 # 0.98 of the default's value at about a seventh of its time (benchmarks/bench_cell_planner.py).
-LINE_OPTIONS = CellGAOptions(population=8, generations=1, patience=1, kicks=0)
+LINE_OPTIONS = CellGAOptions(population=8, generations=1, patience=1, kicks=0, starts=1)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -499,9 +501,12 @@ def plan_cell(problems: Sequence[Problem], *, seed: int = 0, options: CellGAOpti
         return p2, g2, float(cell.fitness(p2[None], g2[None])[0])
 
     if opts.local_search:
-        cand = polish(best_p, best_g)
-        if cand[2] >= best_fit - _EPS:
-            best_p, best_g, best_fit = cand
+        # Multi-start: the rules' plans climb to different local optima, so climb the best few of them.
+        _, first = np.unique(np.hstack([perms, genes]), axis=0, return_index=True)
+        for m in first[np.argsort(-fit[first], kind="stable")][: opts.starts]:
+            perms[m], genes[m], fit[m] = polish(perms[m], genes[m])
+            if fit[m] > best_fit + _EPS:
+                best_p, best_g, best_fit = perms[m].copy(), genes[m].copy(), float(fit[m])
     history: list[float] = []
     stall = 0
     for _ in range(opts.generations):

@@ -81,12 +81,12 @@ def main() -> None:
         ex: CellPlan = solve_cell_exact(pr)
         ex_t.append(ex.plan_time_s)
         for name, opts in presets.items():
-            t0 = time.perf_counter()
+            c0 = time.process_time()
             plan = plan_cell(pr, seed=k, options=opts)
-            rows[name].append((plan.value, ex.value, time.perf_counter() - t0))
+            rows[name].append((plan.value, ex.value, time.process_time() - c0))
         indep.append((best_rule(pr), independent_ga(pr, k)[0], ex.value))
     print(f"\n{args.small} two-robot cells of 10 cubes (shifts {SHIFTS[0]} / {SHIFTS[1]} m alternating)")
-    print(f"  exact                 {ms(ex_t)}")
+    print(f"  exact                 {ms(ex_t)} (wall; plan_cell below: cpu)")
     for name, r in rows.items():
         ratio = [v / e for v, e, _ in r]
         share = np.mean([v >= e - 1e-9 for v, e, _ in r])
@@ -96,14 +96,18 @@ def main() -> None:
     print(f"  independent ga                 value/exact mean {np.mean([g / e for _, g, e in indep]):.4f}")
 
     big: dict[str, list[tuple[float, float]]] = {k: [] for k in presets}
+    cpu: dict[str, list[float]] = {
+        k: [] for k in presets
+    }  # CPU time: what other load on the machine inflates less
     big_indep: list[tuple[float, float, float]] = []  # rules value, ga value, ga s
     for k in tqdm(range(args.large), desc="40 cubes"):
         pr = cell(200 + k, 40, SHIFTS[k % 2])
         for s in range(args.seeds):
             for name, opts in presets.items():
-                t0 = time.perf_counter()
+                t0, c0 = time.perf_counter(), time.process_time()
                 plan = plan_cell(pr, seed=s, options=opts)
                 big[name].append((plan.value, time.perf_counter() - t0))
+                cpu[name].append(time.process_time() - c0)
         big_indep.append((best_rule(pr), *independent_ga(pr, 0)))
     print(f"\n{args.large} two-robot cells of 40 cubes x {args.seeds} seeds")
     rules_v = np.repeat([r for r, _, _ in big_indep], args.seeds)
@@ -111,7 +115,8 @@ def main() -> None:
     for name, b in big.items():
         v = np.array([x for x, _ in b])
         vs = f"/ rules {np.mean(v / rules_v):.4f}  / independent ga {np.mean(v / ga_v):.4f}"
-        print(f"  plan_cell {name:8s}  value mean {v.mean():6.2f}  {vs}  {ms([t for _, t in b])}")
+        print(f"  plan_cell {name:8s}  value mean {v.mean():6.2f}  {vs}")
+        print(f"      wall {ms([t for _, t in b])}   cpu {ms(cpu[name])}")
     print(f"  independent rules (best of 3)  value mean {rules_v.mean():6.2f}")
     print(f"  independent ga                 value mean {ga_v.mean():6.2f}  {ms([t for *_, t in big_indep])}")
 

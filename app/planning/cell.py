@@ -134,6 +134,7 @@ class _Cell:
         # Every robot ends by its latest finish or its start: the sum of ends stays below half a level.
         self.end_scale = 2.0 * (sum(max(p.latest_finish, p.start.t_free) for p in problems) + 1.0)
         self.arrival = arrival_order(problems[0])
+        self.meetable = [p.last_depart >= p.start.t_free for p in problems]  # (N,) per robot
 
     def fit(self, value: np.ndarray, end: np.ndarray) -> np.ndarray:
         return np.round(value * self.per_level) - end / self.end_scale
@@ -216,9 +217,10 @@ def _robot_moves(cell: _Cell, r: int, seq: np.ndarray) -> dict[str, np.ndarray]:
     n = len(seq)
     fixed, insert, n_within = _move_maps(n)
     ext = np.append(seq, -1)
-    in_seq = np.zeros(cell.n, dtype=bool)
-    in_seq[seq] = True
-    others = np.flatnonzero(~in_seq)
+    # The cubes this robot could take: not its own, and still meetable after its start (the rest never are).
+    candidate = cell.meetable[r].copy()
+    candidate[seq] = False
+    others = np.flatnonzero(candidate)
     index = np.full(cell.n, -1)
     index[others] = np.arange(len(others))
     # Insert cube c at place j, and put c in place of the cube at p: rows ordered (cube, place).

@@ -53,7 +53,10 @@ _EPS = 1e-12
 
 @dataclass(frozen=True, kw_only=True)
 class CellGAOptions(GAParams):
-    """Settings of the coordinated GA; the defaults search as hard as the single-robot GA's."""
+    """Settings of the coordinated GA; the defaults search as hard as the single-robot GA's.
+
+    The `seed` field (from GAParams) is not used: `plan_cell` takes its seed as an argument.
+    """
 
     population: int = 24
     generations: int = 60
@@ -71,8 +74,9 @@ class CellGAOptions(GAParams):
 
 
 # The line's replan preset (goal: p99 <= 50 ms with two robots and about 40 known cubes): the rule seeds,
-# one climb from the best of them and one generation, no kicks. On 40-cube two-robot cells it keeps about
-# 0.98 of the default's value at about a seventh of its time (benchmarks/bench_cell_planner.py).
+# one climb from the best of them and one generation, no kicks. Measured on two-robot cells (2 shared cores,
+# CPU time; benchmarks/bench_cell_planner.py): at 40 cubes 0.977 of the default's value at median 37 ms,
+# p99 71 ms (the goal is missed there; the default takes 286 / 568 ms); at 20-30 cubes p99 23-25 ms.
 LINE_OPTIONS = CellGAOptions(population=8, generations=1, patience=1, kicks=0, starts=1)
 
 

@@ -271,18 +271,25 @@ def neighbours(seqs: list[list[int]], n: int):
 
 
 @pytest.mark.parametrize(
-    ("seed", "dx", "rule", "on"),
+    ("seed", "dx", "rule", "on", "late"),
     [
-        (30, ADJACENT, "greedy", 0),
-        (31, OVERLAP, "spt", 1),
-        (32, OVERLAP, "sequential", 0),
-        (33, 0.15, "greedy", 1),
+        (30, ADJACENT, "greedy", 0, None),
+        (31, OVERLAP, "spt", 1, None),
+        (32, OVERLAP, "sequential", 0, None),
+        (33, 0.15, "greedy", 1, None),
+        # The downstream robot busy until some of the upstream robot's cubes have passed it: it cannot
+        # meet them, so it can take them in no move (an exchange offering them must not be considered).
+        (34, 0.15, "greedy", 0, 2.5),
+        (35, OVERLAP, "greedy", 0, 3.0),
     ],
 )
-def test_the_climb_ends_where_no_single_move_written_out_by_hand_improves_the_plan(seed, dx, rule, on):
+def test_the_climb_ends_where_no_single_move_written_out_by_hand_improves_the_plan(seed, dx, rule, on, late):
     from app.planning.cell import _Cell, _climb
 
     problems = cell(seed, 10, (0.0, dx))
+    if late is not None:
+        problems = later(problems, 1, Start(source=0, t_free=late))
+        assert any(problems[1].last_depart < late)  # some cubes are out of its reach for good
     start: list[list[int]] = [[], []]
     start[on] = list(run_planner(problems[on], rule).order)  # everything on one robot
     climbed = [[int(c) for c in s] for s in _climb(_Cell(problems), [np.array(s) for s in start])]

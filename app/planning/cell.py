@@ -256,12 +256,17 @@ def _climb(cell: _Cell, seqs: list[np.ndarray]) -> list[np.ndarray]:
     seqs = [np.asarray(s, dtype=int) for s in seqs]
     moves: list[dict[str, np.ndarray]] = [{} for _ in range(cell.R)]
     changed = set(range(cell.R))
+    expected, prev = -np.inf, seqs
     while True:
         for r in changed:  # a move changes one or two robots: the others' neighbourhoods stand
             moves[r] = _robot_moves(cell, r, seqs[r])
         V = sum(float(m["base"][0]) for m in moves)
         E = sum(float(m["base"][1]) for m in moves)
         cur = float(cell.fit(np.array(V), np.array(E)))
+        if cur < expected - 1e-6:
+            # The move brought less than its evaluation said (it never should): undo it and stop, so the
+            # climb can never cycle.
+            return prev
         owner = np.full(cell.n, -1)
         pos = np.full(cell.n, -1)
         for r, s in enumerate(seqs):
@@ -296,8 +301,11 @@ def _climb(cell: _Cell, seqs: list[np.ndarray]) -> list[np.ndarray]:
                     dv[sel] = mq["rem_v"][at] - mq["base"][0]
                     de[sel] = mq["rem_e"][at] - mq["base"][1]
                     given = mq["index"][seqs[r]]  # the row of each of r's cubes among q's others
-                    xv[sel] = mq["rep_v"][given[None, :], at[:, None]] - mq["base"][0]
-                    xe[sel] = mq["rep_e"][given[None, :], at[:, None]] - mq["base"][1]
+                    can = given >= 0  # q can still meet it (else no exchange)
+                    if can.any():
+                        g = np.where(can, given, 0)[None, :]
+                        xv[sel] = np.where(can, mq["rep_v"][g, at[:, None]] - mq["base"][0], -np.inf)
+                        xe[sel] = np.where(can, mq["rep_e"][g, at[:, None]] - mq["base"][1], 0.0)
             consider(cell.fit(V - bv + dv[:, None] + m["ins_v"], E - be + de[:, None] + m["ins_e"]), "insert", r)
             consider(cell.fit(V - bv + dv[:, None] + m["rep_v"], E - be + de[:, None] + m["rep_e"]), "replace", r)
             with np.errstate(invalid="ignore"):
@@ -305,6 +313,7 @@ def _climb(cell: _Cell, seqs: list[np.ndarray]) -> list[np.ndarray]:
         if best_move is None:
             return seqs
         kind, r, k = best_move
+        expected, prev = best_fit, [x.copy() for x in seqs]
         m = moves[r]
         changed = {r}
         if kind == "within":

@@ -74,9 +74,9 @@ class CellGAOptions(GAParams):
 
 
 # The line's replan preset (goal: p99 <= 50 ms with two robots and about 40 known cubes): the rule seeds,
-# one climb from the best of them and one generation, no kicks. Measured on two-robot cells (2 shared cores,
-# CPU time; benchmarks/bench_cell_planner.py): at 40 cubes 0.977 of the default's value at median 37 ms,
-# p99 71 ms (the goal is missed there; the default takes 286 / 568 ms); at 20-30 cubes p99 23-25 ms.
+# one climb from the best of them and one generation, no kicks. Measured on two-robot cells (2 cores,
+# benchmarks/bench_cell_planner.py, 2026-12-17): at 40 cubes 0.977 of the default's value at median 40 ms,
+# p99 59 ms (the goal is missed there; the default takes 311 / 666 ms); at 20-30 cubes p99 23-25 ms.
 LINE_OPTIONS = CellGAOptions(population=8, generations=1, patience=1, kicks=0, starts=1)
 
 

@@ -71,10 +71,11 @@ def plan_alone(view: Problem, planner: str, seed: int) -> Decision:
 
 
 def plan_together(views: Sequence[Problem], robot: int, seed: int) -> Decision:
-    """The coordinated planner over every robot's view (same cubes, each from its own state)."""
-    from app.planning.cell import plan_cell
+    """The coordinated planner over every robot's view (same cubes, each from its own state), with the
+    line's preset (app.planning.cell.LINE_OPTIONS: a short search that keeps a replan near its budget)."""
+    from app.planning.cell import LINE_OPTIONS, plan_cell
 
-    plan = plan_cell(views, seed=seed)
+    plan = plan_cell(views, seed=seed, options=LINE_OPTIONS)
     picks = plan.decoded[robot].picks
     return Decision(pick=picks[0] if picks else None, fallback=False)
 

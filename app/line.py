@@ -52,7 +52,6 @@ LINE_TRAJECTORY_DT = 0.02  # s: a 10-minute run's program stays a few MB (README
 MAX_DURATION_S = 86_400.0  # a day: a longer run is a mistake, not a question
 MAX_COUNT = 100_000
 SEED_MODULUS = 2**63  # planner seeds are seed + replan number, kept within what a seed may be
-NEVER = 1e9  # s: the free time of a robot that will pick nothing more (past every table's horizon)
 ZONE_RETRIES = 4  # a pick delayed for a held zone is re-timed at most this often before its cube is set aside
 NEAR_M = 0.2  # m: a bin farther than this from every link origin an arm reaches is out of its way
 
@@ -262,15 +261,14 @@ def run_line(
             view = arm.problem.view(cands, start=Start(source=arm.source, t_free=t))
             if policy == "coordinated":
                 together = [c for c in known if c not in set_aside]
-                # Every robot from its own state; a robot that is done can take nothing (free too late).
+                # Every robot still at work, each from its own state (a busy one from when it is free).
+                working = [a for a in arms if not a.done]
                 views = [
-                    a.problem.view(
-                        together, start=Start(source=a.source, t_free=NEVER if a.done else max(t, a.t_free))
-                    )
-                    for a in arms
+                    a.problem.view(together, start=Start(source=a.source, t_free=max(t, a.t_free)))
+                    for a in working
                 ]
-                decision = plan_together(views, arm.n, plan_seed)
-                view = views[arm.n]
+                decision = plan_together(views, working.index(arm), plan_seed)
+                view = views[working.index(arm)]
             else:
                 decision = plan_alone(view, planner, plan_seed)
             replan_ms.append((time.perf_counter() - t0) * 1e3)

@@ -235,10 +235,12 @@ def test_bad_options_are_refused_by_name():
 
 # ------------------------------------------------------------------------------------------- the climb
 def cell_score(problems, seqs) -> tuple[float, float]:
-    """(total value, -sum of end times) of the robots' sequences, by decoding each."""
+    """(total value, -sum of squared ends) of the robots' sequences, by decoding each: a robot's end counts
+    from the earliest start of any robot (an idle robot ends at its own start)."""
     ds = [p.decode(list(s)) for p, s in zip(problems, seqs, strict=True)]
-    end = sum(d.cycle_time if d.picks else p.start.t_free for p, d in zip(problems, ds, strict=True))
-    return round(sum(d.value for d in ds), 9), -end
+    t0 = min(p.start.t_free for p in problems)
+    ends = [d.cycle_time if d.picks else p.start.t_free for p, d in zip(problems, ds, strict=True)]
+    return round(sum(d.value for d in ds), 9), -sum((e - t0) ** 2 for e in ends)
 
 
 def neighbours(seqs: list[list[int]], n: int):

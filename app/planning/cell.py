@@ -4,7 +4,8 @@ and the exact yardstick it is measured against on small instances.
 The cell model: one Problem per robot, all over the same cubes in the same order, each from that robot's own
 start state. Robots interact only through claims: a cube is picked by at most one robot. So a cell plan is one
 order per robot over disjoint cubes, each robot's order decodes exactly like a single-robot plan on its own
-Problem, and the plan's value is the sum of the robots' values (ties: the smaller sum of robots' end times).
+Problem, and the plan's value is the sum of the robots' values (ties: the smaller sum over robots of the
+square of each one's end, counted from the earliest start: it shares the work, see `_Cell`).
 
 Encoding (`plan_cell`): a permutation of all cubes plus a robot gene per cube; robot r's plan is the
 permutation filtered to the cubes whose gene is r. A cube given to a robot that cannot meet it is skipped at
@@ -129,14 +130,20 @@ def _picked(problem: Problem, order: Sequence[int] | np.ndarray) -> list[int]:
 
 
 class _Cell:
-    """The robots' problems and the lexicographic fitness (total value, then the smaller sum of end times)."""
+    """The robots' problems and the lexicographic fitness (total value, then the smaller sum of squared ends)."""
 
     def __init__(self, problems: Sequence[Problem]) -> None:
         self.problems = list(problems)
         self.R, self.n = len(problems), problems[0].n_cubes
         self.per_level = VALUE_LEVELS / max(max(float(p.values.sum()) for p in problems), 1e-300)
-        # Every robot ends by its latest finish or its start: the sum of ends stays below half a level.
-        self.end_scale = 2.0 * (sum(max(p.latest_finish, p.start.t_free) for p in problems) + 1.0)
+        # The tie-break: the sum over robots of the square of each one's end, counted from the earliest
+        # start. Squares favour plans that share the work: a robot idle now cannot bank its idle time,
+        # while one freed earlier meets the cubes still to come (the plain sum is indifferent between an
+        # idle robot and a busy one). Every robot ends by its latest finish or its start, so the sum of
+        # squares stays below half a value level.
+        self.t0 = min(p.start.t_free for p in problems)
+        ends = [max(p.latest_finish, p.start.t_free) - self.t0 for p in problems]
+        self.end_scale = 2.0 * (sum(e * e for e in ends) + 1.0)
         self.arrival = arrival_order(problems[0])
         self.meetable = [p.last_depart >= p.start.t_free for p in problems]  # (N,) per robot
 
@@ -148,8 +155,10 @@ class _Cell:
         p = self.problems[r]
         if orders.shape[1] == 0:
             P = orders.shape[0]
-            return np.zeros(P), np.full(P, p.start.t_free)
-        return p.evaluate_with_end_time(orders)
+            value, end = np.zeros(P), np.full(P, p.start.t_free)
+        else:
+            value, end = p.evaluate_with_end_time(orders)
+        return value, (end - self.t0) ** 2  # the tie-break's share of this robot (see __init__)
 
     def population(self, perms: np.ndarray, genes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(values, ends) summed over robots of plans (P, N) permutations with (P, N) robot genes per cube."""

@@ -8,6 +8,7 @@ independent check of everything the IK produced.
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 
 import numpy as np
 import placo
@@ -27,6 +28,10 @@ IK_MAX_ITERATIONS = 40
 IK_STALL_AFTER = 8
 IK_STALL_WINDOW = 4
 TOOL_DOWN_WORLD = np.array([0.0, 0.0, -1.0])
+# Solved (target in the base frame, warm start) -> joints, shared by every Kinematics of one robot model:
+# least recently used first out, so memory stays bounded (about 30 MB) over a run of any length.
+IK_MEMO_SIZE = 100_000
+_IK_MEMO: OrderedDict[tuple[object, ...], np.ndarray | None] = OrderedDict()
 
 
 class Kinematics:
@@ -49,6 +54,7 @@ class Kinematics:
         )
         self._axis_task.configure("tool_down", "soft", 1.0)
 
+        self._model_key = (str(robot.directory), robot.name, robot.kinematic_type)
         self._urdf = yourdfpy.URDF.load(str(robot.urdf_path), load_meshes=False, build_collision_scene_graph=False)
         if robot.kinematic_type == "cartesian":
             self._cartesian_seed_map()
@@ -65,6 +71,20 @@ class Kinematics:
         if p_world_tool.shape != (3,) or not np.all(np.isfinite(p_world_tool)):
             raise ValueError(f"p_world_tool must be 3 finite numbers, got {p_world_tool!r}")
         p_base = self._R_base_world @ (p_world_tool - self._p_world_base)
+        # Two robots of one model meet the same targets in their own base frames (a line's robots along
+        # one belt see each cube on the same line, shifted): solve each (target, seed) once for all.
+        key = (self._model_key, *np.round(p_base, 9), *(() if q_seed is None else np.round(q_seed, 9)))
+        if key in _IK_MEMO:
+            _IK_MEMO.move_to_end(key)
+            hit = _IK_MEMO[key]
+            return None if hit is None else hit.copy()
+        q = self._ik_base(p_base, q_seed)
+        _IK_MEMO[key] = None if q is None else q.copy()
+        if len(_IK_MEMO) > IK_MEMO_SIZE:
+            _IK_MEMO.popitem(last=False)
+        return q
+
+    def _ik_base(self, p_base: np.ndarray, q_seed: np.ndarray | None) -> np.ndarray | None:
         if self.robot.kinematic_type == "cartesian":
             # The geometric seed is the exact answer: one placo step confirms it (a warm start takes more).
             seed = self._geometric_seeds(p_base)[0]

@@ -52,6 +52,7 @@ LINE_TRAJECTORY_DT = 0.02  # s: a 10-minute run's program stays a few MB (README
 MAX_DURATION_S = 86_400.0  # a day: a longer run is a mistake, not a question
 MAX_COUNT = 100_000
 SEED_MODULUS = 2**63  # planner seeds are seed + replan number, kept within what a seed may be
+COORDINATED_CUBES = 40  # the coordinated planner plans over at most this many cubes, those that leave first
 ZONE_RETRIES = 4  # a pick delayed for a held zone is re-timed at most this often before its cube is set aside
 NEAR_M = 0.2  # m: a bin farther than this from every link origin an arm reaches is out of its way
 
@@ -260,7 +261,13 @@ def run_line(
             plan_seed = (run_seed + len(replan_ms)) % SEED_MODULUS
             view = arm.problem.view(cands, start=Start(source=arm.source, t_free=t))
             if policy == "coordinated":
+                # The cubes that leave first: a replan's cost grows with its cubes, and those that
+                # leave last are planned again at the next replan anyway.
                 together = [c for c in known if c not in set_aside]
+                if len(together) > COORDINATED_CUBES:
+                    leaves = {c: max(a.last_depart(c) for a in arms) for c in together}
+                    keep = set(sorted(together, key=lambda c: (leaves[c], c))[:COORDINATED_CUBES])
+                    together = [c for c in together if c in keep]
                 # Every robot still at work, each from its own state (a busy one from when it is free).
                 working = [a for a in arms if not a.done]
                 views = [

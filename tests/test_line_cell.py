@@ -178,3 +178,29 @@ def test_the_report_gives_each_robots_kpis_from_the_cube_log_and_keeps_its_schem
     assert sum(r["value"] for r in report["robots"]) == pytest.approx(report["kpi"]["value"])
     busy = sum(c["t_busy_s"] for c in report["cubes"])
     assert report["kpi"]["utilisation"] == pytest.approx(busy / (2 * span))  # two robots share the span
+
+
+@pytest.fixture(scope="module")
+def small_streams(line2):
+    """Twelve streams of ten cubes: each policy's value and the exact cell yardstick (every cube known at 0)."""
+    from app.line import hindsight_value
+
+    out = []
+    for seed in range(12):
+        runs = {p: run_line(line2, policy=p, seed=seed, count=10) for p in ("independent", "coordinated")}
+        out.append(({p: r.value for p, r in runs.items()}, hindsight_value(runs["coordinated"])))
+    return out
+
+
+def test_no_policy_beats_the_exact_cell_yardstick_on_small_streams(small_streams):
+    for values, best in small_streams:
+        assert max(values.values()) <= best + 1e-9
+    assert any(values["coordinated"] < best for values, best in small_streams)  # the yardstick is not slack-free
+
+
+def test_coordinated_sorts_at_least_what_independent_sorts_over_small_streams(small_streams):
+    coordinated = sum(v["coordinated"] for v, _ in small_streams)
+    independent = sum(v["independent"] for v, _ in small_streams)
+    assert coordinated >= independent
+    # not per stream, though: a rolling horizon can fall behind where a later cube changes the plan
+    assert sum(v["coordinated"] < v["independent"] for v, _ in small_streams) <= 2

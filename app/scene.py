@@ -201,7 +201,7 @@ class Scene:
                 break
         else:
             raise SceneError(f"{self.source}: no robot with id {robot_id!r} (robots: {', '.join(self.robot_ids)})")
-        if len(self.robots) == 1:
+        if "robots" not in self.data:  # a single-robot file is its robot's own scene
             return self
         data = copy.deepcopy(self.data)
         entry = next(e for e in data.pop("robots") if e["id"] == robot_id)

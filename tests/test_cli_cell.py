@@ -89,3 +89,15 @@ def test_a_file_where_the_run_folder_should_be_is_refused_before_the_run(tmp_pat
     (tmp_path / "run").write_text("x")
     res = _sortcell("line", "--scene", LINE2, "--count", "5", "-o", str(tmp_path / "run"))
     assert res.returncode == 2 and "is a file" in res.stderr
+
+
+def test_one_robot_of_a_line_runs_alone_and_its_program_verifies(tmp_path):
+    out = tmp_path / "r2.json"
+    res = _sortcell(
+        "line", "--scene", LINE2, "--count", "8", "--robots", "r2", "--planner", "greedy", "-o", str(out)
+    )
+    assert res.returncode == 0, res.stderr
+    program = json.loads(out.read_text())
+    assert program["scene"]["robot"]["id"] == "r2" and "robots" not in program["scene"]
+    assert program["robot"]["base_xyz"] == [0.7, 0.0, 0.0]
+    assert _sortcell("verify", str(out)).returncode == 0

@@ -344,7 +344,8 @@ def summary_table(report: Mapping[str, Any]) -> str:
             zs = "; ".join(
                 f"{'+'.join(z['robots'])} over {z['from_m']:.3f}-{z['to_m']:.3f} m" for z in report["zones"]
             )
-            lines.append(f"shared zones: {zs}; {report['zone_waits']} picks waited for a zone or were set aside")
+            n = report["zone_waits"]
+            lines.append(f"shared zones: {zs}; {n} pick{'s' if n != 1 else ''} waited for a zone or set aside")
     h = report["hindsight"]
     if h is not None:
         if h["value"] is None:

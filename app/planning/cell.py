@@ -42,7 +42,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from app.planning.base import GAParams, PlannerError, arrival_order, check_int
+from app.planning.base import PlannerError, arrival_order, check_int
 from app.planning.ga import VALUE_LEVELS, GAOptions, ga
 from app.planning.operators import insert_mutation, neighbourhood_maps, order_crossover, swap_mutation
 from app.problem import Decoded, Problem
@@ -53,24 +53,16 @@ _EPS = 1e-12
 
 
 @dataclass(frozen=True, kw_only=True)
-class CellGAOptions(GAParams):
-    """Settings of the coordinated GA; the defaults search as hard as the single-robot GA's.
+class CellGAOptions(GAOptions):
+    """Settings of the coordinated GA: the single-robot GA's (so it searches as hard), plus multi-start.
 
     The `seed` field (from GAParams) is not used: `plan_cell` takes its seed as an argument.
     """
 
-    population: int = 24
-    generations: int = 60
-    mutation_rate: float = 0.4
-    crossover_rate: float = 0.9
-    patience: int = 6
-    local_search: bool = True
-    kicks: int = 2  # per generation: perturb the best plan by two random moves, climb, keep if no worse
     starts: int = 3  # climb from this many of the best distinct rule-made plans before the first generation
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        check_int("kicks", self.kicks, 0, 1000)
         check_int("starts", self.starts, 1, 1000)
 
 

@@ -44,7 +44,7 @@ from app.interlock import (
 from app.planning import PLANNER_NAMES, PlannerError, run_planner
 from app.policy import DEFAULT_POLICY, POLICIES, material_split, plan_alone, plan_together
 from app.problem import HOME, Pick, Problem, ProblemSettings, Start
-from app.program import Program, compile_program
+from app.program import CELL_FORMAT, Program, compile_program
 from app.scene import Cube, Scene
 from app.simulate import simulate
 
@@ -459,9 +459,6 @@ def _check_reach(scene: Scene, settings: ProblemSettings, drop_size: float) -> l
             f"can reach (the last pick meets a cube {last_along:.3f} m along the belt)"
         )
     return stretches
-
-
-CELL_FORMAT = "sortcell.cell/1"
 
 
 def _check_bodies(scene: Scene, reached: list[tuple[Problem, np.ndarray]]) -> None:

@@ -26,6 +26,7 @@ if TYPE_CHECKING:
     from app.simulate import Motion, Simulation
 
 PROGRAM_FORMAT = "sortcell.program/1"
+CELL_FORMAT = "sortcell.cell/1"  # a cell manifest naming several robots' programs (written by app.line)
 SCHEMA_PATH = Path(__file__).parent / "schemas" / "program.schema.json"
 SCENE_SCHEMA_PATH = Path(__file__).parent / "schemas" / "scene.schema.json"  # the format of the embedded scene
 INSTRUCTION_TYPES = ("MoveJ", "MoveL", "Track", "Grip", "Release", "Wait")

@@ -28,7 +28,7 @@ from app.collision import through_joint
 from app.errors import SceneError, SortCellError
 from app.jsonio import read_json, schema_error
 from app.paths import REPO_ROOT, ROBOTS_DIR
-from app.program import ProgramError, validate_program
+from app.program import CELL_FORMAT, ProgramError, validate_program
 
 SCENE_SCHEMA = Path(__file__).parent / "schemas" / "scene.schema.json"  # the scene file format, sortcell.scene/1
 GRIP_TOL = 2e-3  # m: tool origin to the centre of the cube's top face at a grip and while tracking
@@ -42,7 +42,6 @@ CLEAR_BLOCK = 200_000  # samples x cubes compared at a time by the clearance che
 LIMIT_REL_TOL = 1e-6  # share of a limit that finite differences may exceed it by (float noise)
 LIMIT_ABS_TOL = 1e-9  # rad, rad/s, rad/s^2 (or m ...): absolute slack on the same
 EXIT_VALID, EXIT_INVALID, EXIT_MALFORMED = 0, 1, 2
-CELL_FORMAT = "sortcell.cell/1"  # a cell manifest: several robots' programs (app.verify_cell)
 MODEL_NAME = re.compile(r"[A-Za-z0-9_-]+")  # robot.model: a plain folder name of ROBOTS_DIR
 
 

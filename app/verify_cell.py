@@ -24,9 +24,8 @@ import numpy as np
 from app.collision import CLEARANCE_M, Body, Payload, min_distance
 from app.errors import SortCellError
 from app.jsonio import read_json, schema_error
-from app.program import ProgramError, load_program
+from app.program import CELL_FORMAT, ProgramError, load_program
 from app.verify import (
-    CELL_FORMAT,
     EXIT_INVALID,
     EXIT_MALFORMED,
     EXIT_VALID,

@@ -428,40 +428,25 @@ def _line_once(args: argparse.Namespace, scene) -> int:
 
 def _write_cell(folder: str, run, programs) -> int:
     """Check the robots' programs against each other (claims, collisions, totals), then write the folder."""
-    import json
-
+    from app.cell_folder import MANIFEST_FILE, CellCheckFailed, cell_folder_texts, program_file
     from app.fileio import write_folder_atomic
-    from app.line import cell_manifest
-    from app.program import dumps_program
 
-    files = {rid: f"{rid}.json" for rid in programs}
-    manifest = cell_manifest(run, programs, files)
-    failures = _cell_failures(manifest, {rid: p.to_dict() for rid, p in programs.items()})
-    if failures:
-        for line in failures:
+    try:
+        texts = cell_folder_texts(run, programs)
+    except CellCheckFailed as exc:
+        for line in exc.failures:
             print(f"sortcell: cell check failed: {line}", file=sys.stderr)
         print(f"sortcell: error: {folder}: not written: the robots' programs fail the cell check", file=sys.stderr)
         return 1
-    texts = {files[rid]: dumps_program(p.to_dict()) + "\n" for rid, p in programs.items()}
-    texts["cell.json"] = json.dumps(manifest, indent=2) + "\n"
-    write_folder_atomic(folder, texts, last="cell.json")
+    write_folder_atomic(folder, texts, last=MANIFEST_FILE)
     for rid, p in programs.items():
         print(
-            f"wrote {Path(folder) / files[rid]}: robot {rid}, {len(p.instructions)} instructions, "
+            f"wrote {Path(folder) / program_file(rid)}: robot {rid}, {len(p.instructions)} instructions, "
             f"{len(p.t)} samples"
         )
-    print(
-        f"wrote {Path(folder) / 'cell.json'} (sortcell.cell/1): check it all with "
-        f"sortcell verify {Path(folder) / 'cell.json'}"
-    )
+    manifest = Path(folder) / MANIFEST_FILE
+    print(f"wrote {manifest} (sortcell.cell/1): check it all with sortcell verify {manifest}")
     return 0
-
-
-def _cell_failures(manifest, programs) -> list[str]:
-    """Cross-program failures (claims, collisions, totals) by the independent checker of app.verify."""
-    from app.verify_cell import check_cell_programs
-
-    return check_cell_programs(manifest["scene"], programs, clearance_m=manifest["clearance_m"])
 
 
 def cmd_serve(args: argparse.Namespace) -> int:

@@ -22,7 +22,7 @@ the clock; the wall time of every replan is only measured (time.perf_counter) an
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -46,7 +46,7 @@ from app.policy import DEFAULT_POLICY, POLICIES, material_split, plan_alone, pla
 from app.problem import HOME, Pick, Problem, ProblemSettings, Start
 from app.program import CELL_FORMAT, Program, compile_program
 from app.scene import Cube, Scene
-from app.simulate import simulate
+from app.simulate import Simulation, simulate
 
 LINE_TRAJECTORY_DT = 0.02  # s: a 10-minute run's program stays a few MB (README, "The line")
 MAX_DURATION_S = 86_400.0  # a day: a longer run is a mistake, not a question
@@ -404,7 +404,7 @@ def _fed_cubes(
     return fed
 
 
-def _probes(scene: Scene) -> list[Cube]:
+def probe_cubes(scene: Scene) -> list[Cube]:
     """Cubes of the largest size at the belt start, across the belt's width and the feed's lateral range."""
     conv = scene.conveyor
     size = scene.max_cube_size
@@ -430,7 +430,7 @@ def _check_reach(scene: Scene, settings: ProblemSettings, drop_size: float) -> l
     tables are built exactly as the hindsight's are). A single robot that reaches none of the feed is no
     error: its cubes are simply lost.
     """
-    probes = _probes(scene)
+    probes = probe_cubes(scene)
     stretches: list[tuple[float, float] | None] = []
     reached: list[tuple[Problem, np.ndarray]] = []
     last_along: float | None = None
@@ -522,18 +522,14 @@ def hindsight_value(run: LineRun) -> float:
     return float(solve_cell_exact([_clairvoyant(run, r.id) for r in run.robots]).value)
 
 
-def line_program(run: LineRun, robot_id: str | None = None, *, dt: float = LINE_TRAJECTORY_DT) -> Program:
-    """One robot's whole run as a sortcell.program/1, compiled by the batch path over every fed cube.
+def line_simulation(run: LineRun, robot_id: str, *, dt: float = LINE_TRAJECTORY_DT) -> Simulation:
+    """One robot's whole run, simulated by the batch path over every fed cube (its sampled trajectory).
 
     Every committed pick was the earliest-finish pick of its cube from the arm's state when it was
     decided (or from when a held zone freed), on the same grid; so decoding the robot's committed order
     on the clairvoyant tables, each pick starting no earlier than it did, reproduces the run exactly.
-    That is checked here. The cubes other robots gripped are listed in `summary.taken_elsewhere`.
+    That is checked here.
     """
-    if robot_id is None:
-        if len(run.robots) > 1:
-            raise SceneError(f"the run has {len(run.robots)} robots: name the robot whose program to compile")
-        robot_id = run.robots[0].id
     mine = run.robot_run(robot_id)
     problem = _clairvoyant(run, robot_id)
     order = [problem.cube_index(cid) for cid in mine.order]
@@ -544,6 +540,22 @@ def line_program(run: LineRun, robot_id: str | None = None, *, dt: float = LINE_
         [r[1] for r in replay], mine.finishes, rtol=0.0, atol=1e-9
     ):
         raise RuntimeError(f"robot {robot_id}'s committed picks do not replay on the clairvoyant tables")
+    return sim
+
+
+def line_program(
+    run: LineRun, robot_id: str | None = None, *, dt: float = LINE_TRAJECTORY_DT, sim: Simulation | None = None
+) -> Program:
+    """One robot's whole run as a sortcell.program/1 (its `line_simulation`, or `sim` if already made).
+
+    The cubes other robots gripped are listed in `summary.taken_elsewhere`.
+    """
+    if robot_id is None:
+        if len(run.robots) > 1:
+            raise SceneError(f"the run has {len(run.robots)} robots: name the robot whose program to compile")
+        robot_id = run.robots[0].id
+    if sim is None:
+        sim = line_simulation(run, robot_id, dt=dt)
     params: dict[str, object] = {"line": True, "replans": len(run.replan_ms), "fallbacks": run.fallbacks}
     if len(run.robots) > 1:
         params |= {"policy": run.policy, "robot": robot_id}
@@ -563,9 +575,12 @@ def line_program(run: LineRun, robot_id: str | None = None, *, dt: float = LINE_
     return compile_program(sim, planner=record, taken_elsewhere=elsewhere)
 
 
-def line_programs(run: LineRun, *, dt: float = LINE_TRAJECTORY_DT) -> dict[str, Program]:
-    """Every robot's program, by robot id (scene order)."""
-    return {r.id: line_program(run, r.id, dt=dt) for r in run.robots}
+def line_programs(
+    run: LineRun, *, dt: float = LINE_TRAJECTORY_DT, sims: Mapping[str, Simulation] | None = None
+) -> dict[str, Program]:
+    """Every robot's program, by robot id (scene order); `sims` are their line_simulation if already made."""
+    sims = sims or {}
+    return {r.id: line_program(run, r.id, dt=dt, sim=sims.get(r.id)) for r in run.robots}
 
 
 def cell_manifest(run: LineRun, programs: dict[str, Program], files: dict[str, str]) -> dict[str, object]:
@@ -610,5 +625,7 @@ __all__ = [
     "hindsight_value",
     "line_program",
     "line_programs",
+    "line_simulation",
+    "probe_cubes",
     "run_line",
 ]

@@ -1,0 +1,43 @@
+"""A several-robot run as the files of its folder: one program per robot and the cell manifest, checked first.
+
+The command line writes these files to a folder and the browser zips them; both refuse programs that fail
+the independent cross-check (claims, collisions, totals) of app.verify_cell, so no bad cell leaves either.
+"""
+
+from __future__ import annotations
+
+import json
+
+from app.collision import CLEARANCE_M
+from app.errors import SortCellError
+from app.line import LineRun, cell_manifest
+from app.program import Program, dumps_program
+from app.verify_cell import check_cell_programs
+
+MANIFEST_FILE = "cell.json"
+
+
+class CellCheckFailed(SortCellError):
+    """The robots' programs fail the cell check; `failures` says each way, one line each."""
+
+    def __init__(self, failures: list[str]) -> None:
+        super().__init__(f"the robots' programs fail the cell check: {failures[0]}")
+        self.failures = failures
+
+
+def program_file(robot_id: str) -> str:
+    return f"{robot_id}.json"
+
+
+def cell_folder_texts(run: LineRun, programs: dict[str, Program]) -> dict[str, str]:
+    """File name -> text: `r1.json`, `r2.json`, ... and `cell.json`, after the cross-check passes."""
+    files = {rid: program_file(rid) for rid in programs}
+    manifest = cell_manifest(run, programs, files)
+    failures = check_cell_programs(
+        run.scene.data, {rid: p.to_dict() for rid, p in programs.items()}, clearance_m=CLEARANCE_M
+    )
+    if failures:
+        raise CellCheckFailed(failures)
+    texts = {files[rid]: dumps_program(p.to_dict()) + "\n" for rid, p in programs.items()}
+    texts[MANIFEST_FILE] = json.dumps(manifest, indent=2) + "\n"
+    return texts

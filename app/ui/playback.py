@@ -1,19 +1,22 @@
-"""Playback of a planned cycle: the arm's joints and every cube's pose at any time t, from arrays alone.
+"""Playback of a planned cycle or a line run: every arm's joints and every cube's pose at any time t, from arrays.
 
-Cubes ride the belt until gripped, follow the tool (by FK of the sampled trajectory) until released,
-fall into a slot of their bin, and cubes nobody picks vanish when they pass the belt's end. Everything
-that needs kinematics is computed once, when the playback is built (in the planning worker), so the
-playback loop only indexes arrays and never touches the problem's non-thread-safe solvers.
+Cubes appear when they reach the belt's start (at once, in a batch cell), ride the belt until gripped,
+follow their robot's tool (by FK of its sampled trajectory) until released, fall into a slot of their
+bin, and cubes nobody picks vanish when they pass the belt's end. Everything that needs kinematics is
+computed once, when the playback is built (in the planning worker), so the playback loop only indexes
+arrays and never touches the problems' non-thread-safe solvers.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from app.problem import Problem
+from app.scene import Scene
 from app.simulate import Event, Simulation
 
 GRAVITY = 9.81  # m/s^2: a released cube drops freely into its bin
@@ -21,7 +24,7 @@ BIN_WALL = 0.004  # m: wall and floor thickness of the drawn bins (cubes rest on
 SLOT_PITCH = 1.15  # slot spacing in a bin, in cube sizes
 END_MARGIN = 1.0  # s: the playback runs this long past the last thing that happens
 
-BELT, CARRIED, FALLING, IN_BIN, GONE = "belt", "carried", "falling", "in_bin", "gone"
+UPSTREAM, BELT, CARRIED, FALLING, IN_BIN, GONE = "upstream", "belt", "carried", "falling", "in_bin", "gone"
 
 
 def wxyz_from_matrix(R: np.ndarray) -> np.ndarray:
@@ -47,7 +50,8 @@ def wxyz_from_matrix(R: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True, kw_only=True)
 class CubePoses:
-    """Every cube at one instant: state (BELT, CARRIED, FALLING, IN_BIN, GONE), centre (N, 3) m, wxyz (N, 4)."""
+    """Every cube at one instant: state (UPSTREAM, BELT, CARRIED, FALLING, IN_BIN, GONE), centre (N, 3) m,
+    wxyz (N, 4). A cube upstream of the belt's start (not fed yet) or gone is not shown."""
 
     state: tuple[str, ...]
     p_world: np.ndarray
@@ -55,7 +59,7 @@ class CubePoses:
 
     @property
     def visible(self) -> np.ndarray:
-        return np.array([s != GONE for s in self.state], dtype=bool)
+        return np.array([s not in (GONE, UPSTREAM) for s in self.state], dtype=bool)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -72,10 +76,10 @@ class Carry:
     t_land: float
 
 
-def bin_slots(problem: Problem, b: int, count: int) -> np.ndarray:
-    """Resting centres (count, 3) m of the first `count` cubes dropped into bin b: a grid, layer on layer."""
+def bin_slots(problem: Problem, b: int, count: int, size: float) -> np.ndarray:
+    """Resting centres (count, 3) m of the first `count` cubes (of at most `size` m) dropped into bin b of
+    the problem's robot: a grid, layer on layer."""
     bn = problem.scene.bins[b]
-    size = max(c.size for c in problem.scene.cubes)
     pitch = SLOT_PITCH * size
     inner = bn.size_xyz[:2] - 2 * BIN_WALL
     cols = max(1, int(inner[0] // pitch))
@@ -98,32 +102,108 @@ def bin_slots(problem: Problem, b: int, count: int) -> np.ndarray:
     return out
 
 
+@dataclass(frozen=True, kw_only=True)
+class ArmTrack:
+    """One robot's sampled trajectory: `t` (M,) s, `q` (M, 4) rad at step `dt`, and the tool pose of the
+    samples inside its carries (sample index -> position (3,) m and rotation (3, 3))."""
+
+    t: np.ndarray
+    q: np.ndarray
+    dt: float
+    p_tool: dict[int, np.ndarray]
+    R_tool: dict[int, np.ndarray]
+
+    def index(self, t: float) -> int:
+        """Sample index at or just before time t (s), clamped to the trajectory."""
+        return int(np.clip(math.floor(t / self.dt + 1e-9), 0, len(self.t) - 1))
+
+    def q_at(self, t: float) -> np.ndarray:
+        """Joints (4,) at time t (s): linear between samples, held at the ends."""
+        if len(self.t) == 1 or t <= 0:
+            return self.q[0].copy()
+        n = self.index(t)
+        if n >= len(self.t) - 1:
+            return self.q[-1].copy()
+        w = (t - self.t[n]) / self.dt
+        return (1.0 - w) * self.q[n] + w * self.q[n + 1]
+
+    def tool_position(self, t: float) -> np.ndarray:
+        """Tool position (3,) m at time t inside a carry interval (FK of the samples, linear between)."""
+        n = self.index(t)
+        a = self.p_tool[n]
+        b = self.p_tool.get(n + 1, a)
+        w = float(np.clip((t - n * self.dt) / self.dt, 0.0, 1.0))
+        return (1.0 - w) * a + w * b
+
+
 class Playback:
-    """Where the arm and the cubes are at any time of one cycle; `sim` None means no plan (the belt alone)."""
+    """Where the arms and the cubes are at any time of one cycle or line run.
+
+    `arms`: per robot, its problem over the scene's cubes (same cube indices for every robot) and its
+    simulation, or None for an arm that stays home (no plan yet). `scene` holds every cube; a batch cell
+    is one arm whose problem's scene it is.
+    """
 
     def __init__(self, problem: Problem, sim: Simulation | None) -> None:
-        scene = problem.scene
-        self.n_cubes = len(scene.cubes)
+        """A batch cell's playback: one arm over the problem's scene."""
+        self._init(problem.scene, ((problem, sim),))
+
+    @classmethod
+    def of_line(cls, scene: Scene, arms: Sequence[tuple[Problem, Simulation | None]]) -> Playback:
+        """The playback of a line run: `scene` holds every fed cube and every robot."""
+        self = cls.__new__(cls)
+        self._init(scene, tuple(arms))
+        return self
+
+    @classmethod
+    def at_home(cls, scene: Scene, home_qs: Sequence[np.ndarray]) -> Playback:
+        """Every arm at its home pose (joints (4,) each) over the cubes of `scene` riding by."""
+        self = cls.__new__(cls)
+        self._init(scene, ())
+        self.tracks = [
+            ArmTrack(t=np.zeros(1), q=np.asarray(q)[None, :].copy(), dt=0.01, p_tool={}, R_tool={})
+            for q in home_qs
+        ]
+        self.n_arms = len(self.tracks)
+        return self
+
+    def _init(self, scene: Scene, arms: tuple[tuple[Problem, Simulation | None], ...]) -> None:
         self._scene = scene
+        self.n_cubes = len(scene.cubes)
+        self.n_arms = len(arms)
+        along0 = scene.conveyor.along(np.array([c.xyz for c in scene.cubes]).reshape(-1, 3))
+        self._arrive = np.asarray(-along0 / scene.conveyor.speed, dtype=float).reshape(-1)
         self._leave = np.array([scene.leave_time(i) for i in range(self.n_cubes)])
         self.sizes = np.array([c.size for c in scene.cubes])
-        if sim is None:
-            self.t = np.zeros(1)
-            self.q = problem.robot.home_q[None, :].copy()
-            self.dt = 0.01
-        else:
-            self.t, self.q, self.dt = np.asarray(sim.t), np.asarray(sim.q), float(sim.dt)
         self.carries: dict[int, Carry] = {}
-        self._p_tool: dict[int, np.ndarray] = {}  # sample index -> tool position, carry intervals only
-        self._R_tool: dict[int, np.ndarray] = {}
+        self._carrier: dict[int, int] = {}  # cube -> arm that carries it
         self._R_grip: dict[int, np.ndarray] = {}  # cube -> tool orientation when it was gripped
-        if sim is not None:
-            self._build_carries(problem, sim)
-        last = max([float(self.t[-1]), *(c.t_land for c in self.carries.values())])
-        unpicked = [self._leave[i] for i in range(self.n_cubes) if i not in self.carries]
+        self.tracks: list[ArmTrack] = []
+        for a, (problem, sim) in enumerate(arms):
+            if sim is None:
+                home = problem.robot.home_q[None, :].copy()
+                self.tracks.append(ArmTrack(t=np.zeros(1), q=home, dt=0.01, p_tool={}, R_tool={}))
+                continue
+            track = ArmTrack(t=np.asarray(sim.t), q=np.asarray(sim.q), dt=float(sim.dt), p_tool={}, R_tool={})
+            self.tracks.append(track)
+            self._build_carries(a, problem, sim)
+        n = self.n_cubes
+        self._t_grip = np.full(n, np.inf)
+        self._t_release = np.full(n, np.inf)
+        self._t_land = np.full(n, np.inf)
+        for i, c in self.carries.items():
+            self._t_grip[i], self._t_release[i], self._t_land[i] = c.t_grip, c.t_release, c.t_land
+        self._slot = np.zeros((n, 3))
+        self._wxyz_rest = np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
+        for i, c in self.carries.items():
+            self._slot[i] = c.slot
+            self._wxyz_rest[i] = wxyz_from_matrix(c.R_release)
+        last = max([0.0, *(float(tr.t[-1]) for tr in self.tracks), *(c.t_land for c in self.carries.values())])
+        unpicked = [self._leave[i] for i in range(n) if i not in self.carries]
         self.t_end = float(max([last, *unpicked]) + END_MARGIN)
 
-    def _build_carries(self, problem: Problem, sim: Simulation) -> None:
+    def _build_carries(self, a: int, problem: Problem, sim: Simulation) -> None:
+        track = self.tracks[a]
         grips = {e.cube: e.t for e in sim.events if e.kind == "grip"}
         releases: list[tuple[Event, int]] = []  # each release with the bin it drops into
         for e in sim.events:
@@ -133,19 +213,21 @@ class Playback:
         per_bin: dict[int, int] = {}
         for _, b in releases:
             per_bin[b] = per_bin.get(b, 0) + 1
-        slots = {b: bin_slots(problem, b, n) for b, n in per_bin.items()}
+        size = max(c.size for c in self._scene.cubes)
+        slots = {b: bin_slots(problem, b, n, size) for b, n in per_bin.items()}
         used = dict.fromkeys(per_bin, 0)
         for e, b in sorted(releases, key=lambda eb: eb[0].t):
             i = e.cube
             t_grip = grips[i]
-            for n in range(self._index(t_grip), self._index(e.t) + 2):
-                n = min(n, len(self.q) - 1)
-                if n not in self._p_tool:
-                    T = problem.kin.fk(self.q[n])
-                    self._p_tool[n], self._R_tool[n] = T[:3, 3].copy(), T[:3, :3].copy()
-            R_grip = self._R_grip[i] = self._R_tool[self._index(t_grip)]
+            for n in range(track.index(t_grip), track.index(e.t) + 2):
+                n = min(n, len(track.q) - 1)
+                if n not in track.p_tool:
+                    T = problem.kin.fk(track.q[n])
+                    track.p_tool[n], track.R_tool[n] = T[:3, 3].copy(), T[:3, :3].copy()
+            self._carrier[i] = a
+            R_grip = self._R_grip[i] = track.R_tool[track.index(t_grip)]
             p_rel = self._carried_position(i, e.t)
-            R_rel = self._R_tool[self._index(e.t)] @ R_grip.T
+            R_rel = track.R_tool[track.index(e.t)] @ R_grip.T
             slot = slots[b][used[b]]
             used[b] += 1
             drop = max(0.0, float(p_rel[2] - slot[2]))
@@ -161,58 +243,37 @@ class Playback:
             )
 
     # ----------------------------------------------------------------------------------------- queries
-    def _index(self, t: float) -> int:
-        """Sample index at or just before time t (s), clamped to the trajectory."""
-        return int(np.clip(math.floor(t / self.dt + 1e-9), 0, len(self.t) - 1))
-
-    def q_at(self, t: float) -> np.ndarray:
-        """Joints (4,) at time t (s): linear between samples, held at the ends."""
-        if len(self.t) == 1 or t <= 0:
-            return self.q[0].copy()
-        n = self._index(t)
-        if n >= len(self.t) - 1:
-            return self.q[-1].copy()
-        w = (t - self.t[n]) / self.dt
-        return (1.0 - w) * self.q[n] + w * self.q[n + 1]
-
-    def tool_position(self, t: float) -> np.ndarray:
-        """Tool position (3,) m at time t inside a carry interval (FK of the samples, linear between)."""
-        n = self._index(t)
-        a = self._p_tool[n]
-        b = self._p_tool.get(n + 1, a)
-        w = float(np.clip((t - n * self.dt) / self.dt, 0.0, 1.0))
-        return (1.0 - w) * a + w * b
+    def q_at(self, t: float, arm: int = 0) -> np.ndarray:
+        """Joints (4,) of robot `arm` (scene order) at time t (s)."""
+        return self.tracks[arm].q_at(t)
 
     def _carried_position(self, i: int, t: float) -> np.ndarray:
         """Centre of cube i held by the tool: half its size below the suction cup, along the tool's z axis."""
-        R = self._R_tool[self._index(t)]
-        return self.tool_position(t) + R[:, 2] * self.sizes[i] / 2
+        track = self.tracks[self._carrier[i]]
+        R = track.R_tool[track.index(t)]
+        return track.tool_position(t) + R[:, 2] * self.sizes[i] / 2
 
     def cube_poses(self, t: float) -> CubePoses:
-        """Every cube's state, centre and orientation at time t (s)."""
-        n = self.n_cubes
+        """Every cube's state, centre and orientation at time t (s); only the carried and falling ones loop."""
         p = self._scene.p_world_cubes(t)
-        wxyz = np.tile([1.0, 0.0, 0.0, 0.0], (n, 1))
-        state = [BELT] * n
-        for i in range(n):
-            c = self.carries.get(i)
-            if c is None or t < c.t_grip:
-                if t >= self._leave[i]:
-                    state[i] = GONE
-                continue
-            if t < c.t_release:
-                state[i] = CARRIED
-                p[i] = self._carried_position(i, t)
-                wxyz[i] = wxyz_from_matrix(self._R_tool[self._index(t)] @ self._R_grip[i].T)
-                continue
-            wxyz[i] = wxyz_from_matrix(c.R_release)
-            if t < c.t_land:
-                state[i] = FALLING
-                tau = t - c.t_release
-                u = tau / (c.t_land - c.t_release)
-                p[i, :2] = (1.0 - u) * c.p_release[:2] + u * c.slot[:2]
-                p[i, 2] = c.p_release[2] - 0.5 * GRAVITY * tau**2
-            else:
-                state[i] = IN_BIN
-                p[i] = c.slot
-        return CubePoses(state=tuple(state), p_world=p, wxyz=wxyz)
+        wxyz = np.tile([1.0, 0.0, 0.0, 0.0], (self.n_cubes, 1))
+        state = np.full(self.n_cubes, BELT, dtype=object)
+        state[t < self._arrive - 1e-9] = UPSTREAM
+        state[(t >= self._leave) & (t < self._t_grip)] = GONE
+        carried = (t >= self._t_grip) & (t < self._t_release)
+        falling = (t >= self._t_release) & (t < self._t_land)
+        rest = t >= self._t_land
+        state[carried], state[falling], state[rest] = CARRIED, FALLING, IN_BIN
+        p[rest], wxyz[rest] = self._slot[rest], self._wxyz_rest[rest]
+        for i in np.flatnonzero(carried):
+            track = self.tracks[self._carrier[i]]
+            p[i] = self._carried_position(i, t)
+            wxyz[i] = wxyz_from_matrix(track.R_tool[track.index(t)] @ self._R_grip[i].T)
+        for i in np.flatnonzero(falling):
+            c = self.carries[i]
+            wxyz[i] = self._wxyz_rest[i]
+            tau = t - c.t_release
+            u = tau / (c.t_land - c.t_release)
+            p[i, :2] = (1.0 - u) * c.p_release[:2] + u * c.slot[:2]
+            p[i, 2] = c.p_release[2] - 0.5 * GRAVITY * tau**2
+        return CubePoses(state=tuple(state.tolist()), p_world=p, wxyz=wxyz)

@@ -249,7 +249,7 @@ def footprint(entry: Mapping[str, Any], data: Mapping[str, Any]) -> tuple[float,
 def _footprint_local(key: str) -> tuple[float, float]:
     """[lo, hi] m along the belt relative to the robot's base, for footprint's json key."""
     from app.interlock import reach_poses, reach_stretch
-    from app.line import _probes
+    from app.line import probe_cubes
     from app.problem import Problem, ProblemSettings
 
     spec = json.loads(key)
@@ -267,7 +267,7 @@ def _footprint_local(key: str) -> tuple[float, float]:
     else:
         probe["cubes"] = []
     scene = _load(probe, "footprint")
-    cubes = _probes(scene) if spec["feed"] is not None or scene.cubes else []
+    cubes = probe_cubes(scene) if spec["feed"] is not None or scene.cubes else []
     pr = Problem(scene, settings=ProblemSettings(), cubes=cubes, drop_size=scene.max_cube_size)
     poses = reach_poses(pr)
     stretch = reach_stretch(pr, poses)

@@ -14,7 +14,7 @@ import pytest
 from app.errors import SceneError
 from app.interlock import reach_poses, reach_stretch
 from app.layout import LAYOUT_RANGES, camera_range, line_layout
-from app.line import _probes, run_line
+from app.line import probe_cubes, run_line
 from app.paths import SCENES_DIR
 from app.problem import Problem, ProblemSettings
 from app.scene import scene_from_dict
@@ -48,7 +48,7 @@ def spans(models: tuple[str, ...]) -> tuple[tuple[float, float], ...]:
     scene = scene_from_dict(layout(models))
     out = []
     for r in scene.robots:
-        pr = Problem(scene.for_robot(r.id), settings=ProblemSettings(), cubes=_probes(scene), drop_size=0.03)
+        pr = Problem(scene.for_robot(r.id), settings=ProblemSettings(), cubes=probe_cubes(scene), drop_size=0.03)
         stretch = reach_stretch(pr, reach_poses(pr))
         assert stretch is not None, f"{r.id} reaches no part of the belt"
         points = [r.base_xyz] + [bn.center_xyz + bn.size_xyz * [sx, sy, 0] / 2 for bn in r.bins

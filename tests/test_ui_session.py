@@ -545,7 +545,7 @@ class HoldingRecorder(Recorder):
         return [a[0] for n, a, _ in self.calls if n == "show_status"]
 
 
-BUSY_MESSAGE = "A plan or comparison is already queued or running: wait for it, or press Cancel."
+BUSY_MESSAGE = "A plan, comparison or line run is already queued or running: wait for it, or press Cancel."
 
 
 def test_a_session_runs_one_plan_however_many_times_plan_and_compare_are_pressed():

@@ -191,3 +191,110 @@ def parse_plan_settings(
 def _shown(raw: Any) -> str:
     text = repr(raw) if isinstance(raw, str) else str(raw)
     return text if len(text) <= 40 else text[:37] + "..."
+
+
+# ------------------------------------------------------------------------------------------- line mode
+NO_COMPARISON = "nothing"
+OWN_MOTION = "robot's own"
+ROBOTS_RANGE = (1, 4)
+LINE_SPEED_RANGE = (0.005, 1.0)  # m/s
+FEED_RATE_RANGE = (0.05, 10.0)  # cubes/s
+CAMERA_RANGE = (0.0, 5.0)  # m from the belt's start (a camera past the belt's end is refused with the layout)
+DURATION_RANGE = (1.0, 600.0)  # s of feed; the command line runs longer lines
+MIX_SHARE_RANGE = (0.0, 1000.0)
+
+
+@dataclass(frozen=True, kw_only=True)
+class LineSettings:
+    """A line run as the line controls describe it: layout, belt and feed, and how it is planned."""
+
+    scene: str  # a key of the line scene files
+    models: tuple[str, ...]  # robot models, upstream first (1 to 4)
+    speed: float  # m/s
+    rate_per_s: float  # cubes a second
+    mix: tuple[float, ...]  # share of each material, in the scene's order
+    camera_at_m: float
+    duration_s: float
+    seed: int
+    policy: str
+    planner: str
+    motion: str | None  # None: each robot's own profile
+    compare: str  # NO_COMPARISON, "policy: P" or "robots: N"
+    hindsight: bool
+
+
+def comparison_choices(n_robots: int, policies: tuple[str, ...] | list[str]) -> list[str]:
+    """What a run can be compared with: another policy (several robots), or the first N robots."""
+    out = [NO_COMPARISON]
+    if n_robots > 1:
+        out += [f"policy: {p}" for p in policies]
+    out += [f"robots: {n}" for n in range(1, n_robots)]
+    return out
+
+
+def parse_mix(raw: Any, materials: list[str]) -> tuple[float, ...]:
+    """Shares like '0.5, 0.3, 0.2', one per material in the scene's order; not all zero."""
+    label = f"Mix ({', '.join(materials)})"
+    accepted = f"{len(materials)} numbers of 0 or more, separated by commas"
+    if not isinstance(raw, str) or len(raw) > MAX_NUMBER_TEXT * len(materials):
+        raise InputError(f"{label} must be {accepted} (got {_shown(raw)})")
+    parts = [p.strip() for p in raw.split(",")]
+    if len(parts) != len(materials):
+        raise InputError(f"{label} must be {accepted} (got {len(parts)} values)")
+    shares = tuple(
+        parse_float(f"{label}: {m}", p, *MIX_SHARE_RANGE) for m, p in zip(materials, parts, strict=True)
+    )
+    if not any(s > 0 for s in shares):
+        raise InputError(f"{label}: at least one share must be more than 0")
+    return shares
+
+
+def parse_line_settings(
+    *,
+    scene: Any,
+    n_robots: Any,
+    models: list[Any],
+    speed: Any,
+    rate_per_s: Any,
+    mix: Any,
+    camera_at_m: Any,
+    duration_s: Any,
+    seed: Any,
+    policy: Any,
+    planner: Any,
+    motion: Any,
+    compare: Any,
+    hindsight: Any,
+    scenes: list[str],
+    robots: list[str],
+    materials: list[str],
+    policies: tuple[str, ...] | list[str],
+    motions: tuple[str, ...] | list[str],
+) -> LineSettings:
+    """Validate the line controls; the first bad value raises InputError naming its control."""
+    name = parse_choice("Line", scene, scenes)
+    n = parse_int("Robots", n_robots, *ROBOTS_RANGE)
+    chosen = tuple(parse_choice(f"Robot {k + 1}", models[k], robots) for k in range(n))
+    policy_name = parse_choice("Policy", policy, list(policies))
+    choices = comparison_choices(n, policies)
+    versus = parse_choice("Compare with", compare, [*comparison_choices(4, policies)])
+    if versus not in choices:
+        raise InputError(f"Compare with: {versus} needs more robots than the line's {n}")
+    if versus == f"policy: {policy_name}":
+        raise InputError(f"Compare with: the run already uses the {policy_name} policy; choose another")
+    motion_name = parse_choice("Motion", motion, [OWN_MOTION, *motions])
+    return LineSettings(
+        scene=name,
+        models=chosen,
+        speed=parse_float("Line belt speed", speed, *LINE_SPEED_RANGE, unit="m/s"),
+        rate_per_s=parse_float("Feed rate", rate_per_s, *FEED_RATE_RANGE, unit="cubes/s"),
+        mix=parse_mix(mix, materials),
+        camera_at_m=parse_float("Camera at", camera_at_m, *CAMERA_RANGE, unit="m"),
+        duration_s=parse_float("Duration", duration_s, *DURATION_RANGE, unit="s"),
+        seed=parse_int("Stream seed", seed, *SEED_RANGE),
+        policy=policy_name,
+        planner=parse_choice("Line planner", planner, PLANNER_NAMES),
+        motion=None if motion_name == OWN_MOTION else motion_name,
+        compare=versus,
+        hindsight=bool(hindsight),
+    )

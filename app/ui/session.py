@@ -29,14 +29,16 @@ from app.program import Program, compile_program, write_program_json, write_traj
 from app.robot import available_robots
 from app.scene import Scene, cell_for, load_scene, random_scene_dict, scene_from_dict
 from app.simulate import Simulation, simulate
-from app.ui.controls import RANDOM_SCENE, PlanSettings, SceneSettings
+from app.ui.controls import RANDOM_SCENE, LineSettings, PlanSettings, SceneSettings
+from app.ui.line_work import LineCell, LineOutcome, load_line_cell, run_line_outcome
 from app.ui.playback import Playback
 from app.ui.scoreboard import CompareRow, compare_rows
 
 log = logging.getLogger(__name__)
 
 PROGRESS_INTERVAL_S = 0.1  # the page hears about planning progress at most this often
-ALREADY_BUSY = "A plan or comparison is already queued or running: wait for it, or press Cancel."
+ALREADY_BUSY = "A plan, comparison or line run is already queued or running: wait for it, or press Cancel."
+BATCH, LINE = "batch", "line"  # the tab's two modes: one batch cell, or a sorting line
 
 
 class Cancelled(Exception):
@@ -235,6 +237,10 @@ class SessionListener(Protocol):
 
     def show_compare(self, markdown_rows: list[CompareRow], cell: Cell, plan: PlanSettings) -> None: ...
 
+    def show_line_cell(self, cell: LineCell) -> None: ...
+
+    def show_line_outcome(self, outcome: LineOutcome) -> None: ...
+
 
 @dataclass(kw_only=True)
 class Clock:
@@ -251,8 +257,11 @@ class Session:
     def __init__(self, *, files: dict[str, Path], listener: SessionListener) -> None:
         self.files = files
         self.listener = listener
+        self.mode = BATCH
         self.cell: Cell | None = None
         self.outcome: Outcome | None = None
+        self.line_cell: LineCell | None = None
+        self.line_outcome: LineOutcome | None = None
         self.clock = Clock()
         self._lock = threading.RLock()
         self._worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix="sortcell-plan")
@@ -286,6 +295,23 @@ class Session:
         """Run every planner on the cell of `settings` and report the table (None when refused, as above)."""
         return self._submit_busy(lambda cancel: self._compare_job(settings, plan, cancel))
 
+    def request_line_cell(self, settings: LineSettings) -> Future[None]:
+        """Lay out the line the line controls describe (superseded requests still waiting are skipped)."""
+        with self._lock:
+            self._load_request += 1
+            request = self._load_request
+        return self._submit(lambda: self._line_load_job(settings, request))
+
+    def request_line(self, settings: LineSettings) -> Future[None] | None:
+        """Run the line of `settings` (and its comparison); None when refused, as for a plan."""
+        return self._submit_busy(lambda cancel: self._line_job(settings, cancel))
+
+    def set_mode(self, mode: str) -> None:
+        """Show the batch cell or the line: the clock stops and starts again at 0 on the mode's playback."""
+        with self._lock:
+            self.mode = mode
+            self.clock.t, self.clock.playing = 0.0, False
+
     def when_idle(self) -> Future[None]:
         """A future that is done once every request made so far has been handled."""
         return self._submit(lambda: None)
@@ -312,6 +338,11 @@ class Session:
 
     @property
     def playback(self) -> Playback | None:
+        """What the tab plays in its mode: the plan or the line run, else the idle cell or line."""
+        if self.mode == LINE:
+            if self.line_outcome is not None:
+                return self.line_outcome.playback
+            return self.line_cell.playback if self.line_cell is not None else None
         if self.outcome is not None:
             return self.outcome.playback
         return self.cell.playback if self.cell is not None else None
@@ -417,7 +448,8 @@ class Session:
             cell = load_cell(settings, self.files)
             with self._lock:
                 self.cell, self.outcome = cell, None
-                self.clock.t, self.clock.playing = 0.0, False
+                if self.mode == BATCH:
+                    self.clock.t, self.clock.playing = 0.0, False
             self._tell("show_cell", cell)
         return cell
 
@@ -434,7 +466,8 @@ class Session:
             raise Cancelled()  # cancelled after the last progress report: keep nothing of it
         with self._lock:
             self.outcome = outcome
-            self.clock.t, self.clock.playing = 0.0, True
+            if self.mode == BATCH:
+                self.clock.t, self.clock.playing = 0.0, True
         self._tell("show_outcome", outcome)
         self._tell(
             "show_status", f"planned with {plan.planner} in {outcome.result.plan_time_s * 1000:.0f} ms", 1.0
@@ -447,6 +480,41 @@ class Session:
             raise Cancelled()
         self._tell("show_compare", rows, cell, plan)
         self._tell("show_status", "compared every planner", 1.0)
+
+    def _ensure_line_cell(self, settings: LineSettings) -> LineCell:
+        cell = self.line_cell
+        if cell is None or cell.settings != settings:
+            self._tell("show_status", "laying out the line", 0.0)
+            cell = load_line_cell(settings, self.files)
+            with self._lock:
+                self.line_cell, self.line_outcome = cell, None
+                if self.mode == LINE:
+                    self.clock.t, self.clock.playing = 0.0, False
+            self._tell("show_line_cell", cell)
+        return cell
+
+    def _line_load_job(self, settings: LineSettings, request: int) -> None:
+        if request != self._load_request:
+            return
+        self._ensure_line_cell(settings)
+        self._tell("show_status", "", None)
+
+    def _line_job(self, settings: LineSettings, cancel: threading.Event) -> None:
+        cell = self._ensure_line_cell(settings)
+        outcome = run_line_outcome(cell, self._status_callback(cancel))
+        if self.closed or cancel.is_set():
+            raise Cancelled()
+        with self._lock:
+            self.line_outcome = outcome
+            if self.mode == LINE:
+                self.clock.t, self.clock.playing = 0.0, True
+        self._tell("show_line_outcome", outcome)
+        run = outcome.main.run
+        self._tell(
+            "show_status",
+            f"ran {run.sim_s:.0f} s of the line in {outcome.wall_s:.1f} s: {len(run.cubes)} cubes fed",
+            1.0,
+        )
 
     def _tell(self, method: str, *args: object) -> None:
         """Call the listener unless the session is closed; a failing listener (page gone) is only logged."""

@@ -1,0 +1,372 @@
+"""The line mode without a browser: line controls, the run the page makes, its playback, KPIs and downloads."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import subprocess
+import sys
+import threading
+import zipfile
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from app.line_report import report_schema_error
+from app.motion import MOTIONS
+from app.paths import REPO_ROOT
+from app.policy import POLICIES
+from app.problem import Problem
+from app.robot import available_robots
+from app.ui.controls import (
+    NO_COMPARISON,
+    OWN_MOTION,
+    InputError,
+    LineSettings,
+    comparison_choices,
+    parse_line_settings,
+    scene_files,
+)
+from app.ui.line_board import kpi_markdown
+from app.ui.line_work import (
+    LineOutcome,
+    line_files,
+    load_line_cell,
+    report_json_bytes,
+    run_line_outcome,
+    series_csv_bytes,
+)
+from app.ui.playback import BELT, CARRIED, IN_BIN, UPSTREAM
+from app.ui.session import LINE, Session
+
+# Two SCARAs on scenes/line-2.json, 15 s of feed, the fast planner; compared with the independent policy.
+LINE2 = LineSettings(
+    scene="line-2.json",
+    models=("scara4", "scara4"),
+    speed=0.25,
+    rate_per_s=3.0,
+    mix=(0.5, 0.3, 0.2),
+    camera_at_m=0.1,
+    duration_s=15.0,
+    seed=1,
+    policy="coordinated",
+    planner="greedy",
+    motion=None,
+    compare="policy: independent",
+    hindsight=False,
+)
+GOOD = dict(
+    scene="line-2.json",
+    n_robots="2",
+    models=["scara4", "scara4", "arm4", "arm4"],
+    speed="0.25",
+    rate_per_s="3",
+    mix="0.5, 0.3, 0.2",
+    camera_at_m="0.1",
+    duration_s="15",
+    seed="1",
+    policy="coordinated",
+    planner="greedy",
+    motion=OWN_MOTION,
+    compare="policy: independent",
+    hindsight=False,
+)
+
+
+def parse(**changes: object) -> LineSettings:
+    return parse_line_settings(
+        **{**GOOD, **changes},
+        scenes=list(line_files(scene_files())),
+        robots=available_robots(),
+        materials=["plastic", "wood", "metal"],
+        policies=POLICIES,
+        motions=MOTIONS,
+    )
+
+
+@pytest.fixture(scope="module")
+def outcome() -> LineOutcome:
+    return run_line_outcome(load_line_cell(LINE2, scene_files()), lambda _text, _fraction: None)
+
+
+# ------------------------------------------------------------------------------------------ controls
+def test_the_line_choices_are_the_scene_files_with_a_feed():
+    files = line_files(scene_files())
+    assert {"line.json", "line-2.json", "line-3.json"} <= set(files)
+    assert "paper.json" not in files and "scara.json" not in files
+
+
+def test_good_line_values_parse_from_text():
+    assert parse() == LINE2
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "message"),
+    [
+        ("n_robots", "5", "Robots must be a whole number from 1 to 4 (got '5')"),
+        ("n_robots", "0", "Robots must be a whole number from 1 to 4"),
+        ("speed", "nan", "Line belt speed must be a number from 0.005 to 1 m/s (got 'nan')"),
+        ("rate_per_s", "0", "Feed rate must be a number from 0.05 to 10 cubes/s (got '0')"),
+        (
+            "mix",
+            "1, 2",
+            "Mix (plastic, wood, metal) must be 3 numbers of 0 or more, separated by commas (got 2 values)",
+        ),
+        ("mix", "0, 0, 0", "at least one share must be more than 0"),
+        ("mix", "1, -1, 1", "Mix (plastic, wood, metal): wood must be a number from 0 to 1000"),
+        ("duration_s", "0.5", "Duration must be a number from 1 to 600 s (got '0.5')"),
+        ("duration_s", "", "Duration is empty"),
+        ("seed", "1.5", "Stream seed must be a whole number"),
+        ("compare", "policy: coordinated", "the run already uses the coordinated policy"),
+        ("planner", "magic", "Line planner must be one of"),
+    ],
+)
+def test_bad_line_values_are_refused_with_a_message_naming_the_control(field, value, message):
+    with pytest.raises(InputError) as err:
+        parse(**{field: value})
+    assert message in str(err.value)
+
+
+def test_one_robot_has_no_policy_to_compare_but_can_be_compared_with_nothing():
+    assert comparison_choices(1, POLICIES) == [NO_COMPARISON]
+    assert comparison_choices(3, POLICIES)[-2:] == ["robots: 1", "robots: 2"]
+    with pytest.raises(InputError, match="needs more robots than the line's 1"):
+        parse(n_robots="1", compare="policy: zones")
+    with pytest.raises(InputError, match="needs more robots than the line's 2"):
+        parse(compare="robots: 2")
+    assert parse(n_robots="1", compare=NO_COMPARISON).models == ("scara4",)
+
+
+# ------------------------------------------------------------------------------------------ the run
+def test_the_page_runs_the_line_that_sortcell_line_runs(outcome: LineOutcome, tmp_path: Path):
+    out = tmp_path / "report.json"
+    cmd = [sys.executable, "-m", "app", "line", "--scene", "scenes/line-2.json", "--duration", "15"]
+    cmd += ["--planner", "greedy", "--seed", "1", "--json", str(out)]
+    done = subprocess.run(cmd, cwd=REPO_ROOT, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    cli = json.loads(out.read_text())
+    page = outcome.main.report
+    assert page["kpi"] == cli["kpi"] and page["robots"] == cli["robots"] and page["cubes"] == cli["cubes"]
+
+
+def test_the_compared_run_is_the_same_stream_under_the_other_policy(outcome: LineOutcome):
+    assert outcome.other is not None
+    main, other = outcome.main.report, outcome.other.report
+    assert (main["policy"], other["policy"]) == ("coordinated", "independent")
+    fed = [(c["id"], c["material"], c["t_arrive"]) for c in main["cubes"]]
+    assert fed == [(c["id"], c["material"], c["t_arrive"]) for c in other["cubes"]]
+
+
+def test_a_comparison_with_fewer_robots_runs_the_first_robots_on_the_same_stream():
+    settings = replace(LINE2, compare="robots: 1", duration_s=5.0)
+    result = run_line_outcome(load_line_cell(settings, scene_files()), lambda _t, _f: None)
+    assert result.other is not None
+    assert [r["id"] for r in result.other.report["robots"]] == ["r1"]
+    assert [c["id"] for c in result.other.report["cubes"]] == [c["id"] for c in result.main.report["cubes"]]
+
+
+def test_a_line_run_reports_progress_and_a_cancel_stops_it():
+    cell = load_line_cell(replace(LINE2, compare=NO_COMPARISON), scene_files())
+    seen: list[float] = []
+
+    class Stop(Exception):
+        pass
+
+    def status(text: str, fraction: float) -> None:
+        seen.append(fraction)
+        if len(seen) == 3:
+            raise Stop()
+
+    with pytest.raises(Stop):
+        run_line_outcome(cell, status)
+    assert seen == sorted(seen) and all(0.0 <= f <= 1.0 for f in seen)
+
+
+# ------------------------------------------------------------------------------------------ playback
+def test_fed_cubes_appear_at_the_belt_start_and_ride_it(outcome: LineOutcome):
+    run, pb = outcome.main.run, outcome.playback
+    conv = run.scene.conveyor
+    for c in outcome.main.report["cubes"][:12]:
+        i = next(k for k, cube in enumerate(run.scene.cubes) if cube.id == c["id"])
+        before = pb.cube_poses(c["t_arrive"] - 0.05)
+        assert before.state[i] == UPSTREAM and not before.visible[i]
+        t = c["t_arrive"] + 0.1
+        if c["t_grip"] is not None and t >= c["t_grip"]:
+            continue
+        now = pb.cube_poses(t)
+        assert now.state[i] == BELT and now.visible[i]
+        along = float(np.dot(now.p_world[i] - conv.start_xyz, conv.direction))
+        assert along == pytest.approx(conv.speed * 0.1, abs=1e-9)
+
+
+def test_a_carried_cube_hangs_under_its_own_robots_tool(outcome: LineOutcome):
+    run, pb = outcome.main.run, outcome.playback
+    ids = [cube.id for cube in run.scene.cubes]
+    checked = set()
+    for arm, r in enumerate(run.robots):
+        program = outcome.programs[r.id]
+        kin = Problem(run.scene.for_robot(r.id), cubes=()).kin
+        mine = [c for c in outcome.main.report["cubes"] if c["robot"] == r.id]
+        for c in mine[:4]:
+            i = ids.index(c["id"])
+            size = run.scene.cubes[i].size
+            for t in np.linspace(c["t_grip"] + 0.01, c["t_release"] - 0.01, 7):
+                poses = pb.cube_poses(float(t))
+                assert poses.state[i] == CARRIED
+                q_t = np.asarray(program.q)  # the program's own samples, not the playback's
+                q = np.array([np.interp(t, program.t, q_t[:, j]) for j in range(q_t.shape[1])])
+                expected = kin.fk(q)[:3, 3] - np.array([0.0, 0.0, size / 2])
+                assert np.linalg.norm(poses.p_world[i] - expected) < 3e-3
+            checked.add(arm)
+    assert checked == {0, 1}  # both robots sorted, and both were checked
+
+
+def test_sorted_cubes_rest_in_the_bin_of_their_material_at_the_robot_that_sorted_them(outcome: LineOutcome):
+    run, pb = outcome.main.run, outcome.playback
+    end = pb.cube_poses(pb.t_end)
+    ids = [cube.id for cube in run.scene.cubes]
+    bins = {(r.id, b.material): b for r in run.scene.robots for b in r.bins}
+    sorted_cubes = [c for c in outcome.main.report["cubes"] if c["outcome"] == "sorted"]
+    assert sorted_cubes
+    for c in sorted_cubes:
+        i = ids.index(c["id"])
+        bn = bins[(c["robot"], c["material"])]
+        assert end.state[i] == IN_BIN
+        assert np.all(np.abs(end.p_world[i][:2] - bn.center_xyz[:2]) <= bn.size_xyz[:2] / 2)
+    lost = [ids.index(c["id"]) for c in outcome.main.report["cubes"] if c["outcome"] == "lost"]
+    assert all(not end.visible[i] for i in lost)
+
+
+def test_every_arm_follows_its_own_program(outcome: LineOutcome):
+    for arm, r in enumerate(outcome.main.run.robots):
+        program = outcome.programs[r.id]
+        for n in (0, len(program.t) // 3, len(program.t) - 1):
+            np.testing.assert_allclose(outcome.playback.q_at(float(program.t[n]), arm), program.q[n], atol=1e-9)
+
+
+# ------------------------------------------------------------------------------------------ KPIs
+def test_the_kpi_curves_restate_the_cube_log(outcome: LineOutcome):
+    cubes, curves = outcome.main.report["cubes"], outcome.main.curves
+    for k in range(0, len(curves.t), 3):
+        t = float(curves.t[k])
+        released = [c for c in cubes if c["outcome"] == "sorted" and c["t_release"] <= t]
+        assert curves.sorted["line"][k] == len(released)
+        assert curves.value["line"][k] == sum(c["value"] for c in released)
+        window = min(60.0, t)
+        recent = [c for c in released if c["t_release"] > t - window]
+        assert curves.picks_per_min["line"][k] == pytest.approx(60.0 * len(recent) / window)
+        for rid in ("r1", "r2"):
+            mine = [c for c in released if c["robot"] == rid]
+            assert curves.sorted[rid][k] == len(mine)
+            assert curves.value_per_min[rid][k] == pytest.approx(
+                60.0 * sum(c["value"] for c in mine if c["t_release"] > t - window) / window
+            )
+        decided = [c for c in cubes if c["t_outcome"] <= t]
+        if decided:
+            ok = sum(c["value"] for c in decided if c["outcome"] == "sorted")
+            assert curves.recovery[k] == pytest.approx(ok / sum(c["value"] for c in decided))
+
+
+def test_the_readout_shows_picks_per_minute_per_robot_at_the_playback_time(outcome: LineOutcome):
+    t = 10.0
+    md = kpi_markdown(outcome.main, outcome.other, t)
+    cubes = outcome.main.report["cubes"]
+    for rid in ("r1", "r2"):
+        n = sum(1 for c in cubes if c["robot"] == rid and c["t_release"] is not None and c["t_release"] <= t)
+        assert f"| {rid} (scara4) | {n} |" in md
+    assert "picks/min" in md and "compared: independent (r1+r2)" in md
+    assert "| at t = 10.0 s |" in md
+
+
+def test_the_hindsight_bound_is_shown_when_asked_and_bounds_the_run():
+    settings = replace(LINE2, compare=NO_COMPARISON, duration_s=2.0, hindsight=True)
+    result = run_line_outcome(load_line_cell(settings, scene_files()), lambda _t, _f: None)
+    bound = result.main.report["hindsight"]
+    assert bound["value"] is not None and bound["value"] >= result.main.run.value
+    assert f"hindsight bound {bound['value']:g}" in kpi_markdown(result.main, None, 1.0)
+
+
+# ------------------------------------------------------------------------------------------ downloads
+def test_the_zip_holds_each_robots_program_and_a_manifest_that_verifies(outcome: LineOutcome, tmp_path: Path):
+    with zipfile.ZipFile(io.BytesIO(outcome.zip_bytes)) as z:
+        assert sorted(z.namelist()) == ["cell.json", "r1.json", "r2.json"]
+        z.extractall(tmp_path)
+    done = subprocess.run(
+        [sys.executable, "-m", "app", "verify", str(tmp_path / "cell.json")],
+        cwd=REPO_ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+    assert done.returncode == 0, done.stdout + done.stderr
+    manifest = json.loads((tmp_path / "cell.json").read_text())
+    assert manifest["totals"]["value"] == outcome.main.run.value
+
+
+def test_the_report_download_is_a_valid_line_report(outcome: LineOutcome):
+    report = json.loads(report_json_bytes(outcome.main.report))
+    assert report_schema_error(report) is None
+    assert report["kpi"] == outcome.main.report["kpi"]
+
+
+def test_the_kpi_csv_has_a_row_per_run_and_second_restating_the_curves(outcome: LineOutcome):
+    assert outcome.other is not None
+    rows = list(csv.reader(io.StringIO(series_csv_bytes([outcome.main.curves, outcome.other.curves]).decode())))
+    head = rows[0]
+    assert head[:3] == ["run", "t_s", "value"] and "r2_picks_per_min" in head
+    body = [r for r in rows[1:] if r != head]
+    main = [r for r in body if r[0] == outcome.main.curves.label]
+    assert len(main) == len(outcome.main.curves.t)
+    assert len(body) == len(main) + len(outcome.other.curves.t)
+    col = head.index("r1_sorted")
+    assert [float(r[col]) for r in main] == list(outcome.main.curves.sorted["r1"])
+
+
+# ------------------------------------------------------------------------------------------ session
+class LineRecorder:
+    """A SessionListener that records what a line-mode tab is told."""
+
+    def __init__(self) -> None:
+        self.calls: list[tuple[str, tuple]] = []
+        self.done = threading.Event()
+
+    def __getattr__(self, name: str):
+        if not name.startswith("show_"):
+            raise AttributeError(name)
+
+        def record(*args: object) -> None:
+            self.calls.append((name, args))
+            if name == "show_line_outcome":
+                self.done.set()
+
+        return record
+
+    def errors(self) -> list[str]:
+        return [a[0] for n, a in self.calls if n == "show_error"]
+
+
+def test_a_session_in_line_mode_runs_the_line_and_plays_it():
+    rec = LineRecorder()
+    session = Session(files=scene_files(), listener=rec)
+    session.set_mode(LINE)
+    future = session.request_line(replace(LINE2, compare=NO_COMPARISON, duration_s=5.0))
+    assert future is not None
+    future.result(timeout=300)
+    names = [n for n, _ in rec.calls]
+    assert names.index("show_line_cell") < names.index("show_line_outcome")
+    assert session.line_outcome is not None and session.playback is session.line_outcome.playback
+    assert session.clock.playing and session.outcome is None  # the batch side is untouched
+    assert session.request_line(LINE2) is not None  # not busy any more
+    session.close()
+
+
+def test_a_layout_the_line_refuses_is_reported_not_raised():
+    rec = LineRecorder()
+    session = Session(files=scene_files(), listener=rec)
+    session.request_line(replace(LINE2, camera_at_m=4.9)).result(timeout=120)
+    session.close()
+    assert any("camera" in e for e in rec.errors()), rec.errors()
+    assert session.line_outcome is None

@@ -9,6 +9,7 @@ import socket
 import subprocess
 import sys
 import time
+import zipfile
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -23,7 +24,8 @@ pytestmark = pytest.mark.browser
 
 CHROMIUM = Path("/usr/bin/chromium")
 REPO = Path(__file__).resolve().parent.parent
-SCREENSHOT_COPY = Path("/tmp/sortcell_ui.png")
+# Screenshots are kept as test artefacts here (CI may point SORTCELL_ARTIFACTS elsewhere).
+ARTIFACTS = Path(os.environ.get("SORTCELL_ARTIFACTS", REPO / "test-artifacts"))
 # The flags that make headless chromium render viser's WebGL in software, here (see DESIGN.md).
 CHROMIUM_FLAGS = [
     "--headless",
@@ -92,32 +94,47 @@ def server_url() -> Iterator[str]:
             proc.wait()
 
 
+def open_page(context, server_url: str):
+    """The planner page, loaded, with the "software WebGL" notice closed."""
+    page = context.pages[0] if context.pages else context.new_page()
+    page.set_default_timeout(30_000)
+    page.goto(server_url)
+    page.get_by_role("button", name="Plan", exact=True).wait_for()
+    close = page.locator(".mantine-Notification-closeButton")
+    if close.count():
+        close.first.click()
+    return page
+
+
+def text_box(page, label: str):
+    """The text input of a labelled number box (viser puts the label three levels above the input)."""
+    return page.locator("label", has_text=label).locator("xpath=../../..").locator("input")
+
+
+def launch(pw, tmp_path: Path):
+    return pw.chromium.launch_persistent_context(
+        str(tmp_path / "profile"),
+        executable_path=str(CHROMIUM),
+        headless=True,
+        args=CHROMIUM_FLAGS,
+        viewport={"width": 800, "height": 600},
+        accept_downloads=True,
+    )
+
+
 def test_plan_scrub_download_and_verify_in_a_real_browser(server_url: str, tmp_path: Path):
     expected = run_planner(Problem(load_scene(DEFAULT_SCENE)), DEFAULT_PLANNER, seed=0).value
     t0 = time.monotonic()
     with sync_api.sync_playwright() as pw:
-        context = pw.chromium.launch_persistent_context(
-            str(tmp_path / "profile"),
-            executable_path=str(CHROMIUM),
-            headless=True,
-            args=CHROMIUM_FLAGS,
-            viewport={"width": 800, "height": 600},
-            accept_downloads=True,
-        )
+        context = launch(pw, tmp_path)
         try:
-            page = context.pages[0] if context.pages else context.new_page()
-            page.set_default_timeout(30_000)
-            page.goto(server_url)
+            page = open_page(context, server_url)
             plan = page.get_by_role("button", name="Plan", exact=True)
-            plan.wait_for()
-            close = page.locator(".mantine-Notification-closeButton")  # "software WebGL" notice
-            if close.count():
-                close.first.click()
 
             # A number box that holds no number says so in plain sight, as typed in a real browser: the
             # emptied box (which viser's number input never reported) and "0.5.5" (which it read as 0.55).
             page.get_by_text("No plan yet").wait_for()
-            rate_box = page.locator("label", has_text="Mutation rate").locator("xpath=../../..").locator("input")
+            rate_box = text_box(page, "Mutation rate")
             good_rate = rate_box.input_value()
             rate_box.fill("0.5.5")
             page.get_by_text("Mutation rate must be a number from 0 to 1 (got '0.5.5')").wait_for()
@@ -154,7 +171,8 @@ def test_plan_scrub_download_and_verify_in_a_real_browser(server_url: str, tmp_p
             page.wait_for_timeout(500)
             shot = tmp_path / "sortcell_ui.png"
             page.screenshot(path=str(shot))
-            shutil.copyfile(shot, SCREENSHOT_COPY)
+            ARTIFACTS.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(shot, ARTIFACTS / shot.name)
         finally:
             context.close()
     verify = subprocess.run(
@@ -162,3 +180,58 @@ def test_plan_scrub_download_and_verify_in_a_real_browser(server_url: str, tmp_p
     )
     assert verify.returncode == 0, verify.stdout + verify.stderr
     assert time.monotonic() - t0 < 60
+
+
+def test_line_mode_runs_two_robots_shows_picks_per_minute_and_its_programs_verify(server_url: str, tmp_path: Path):
+    with sync_api.sync_playwright() as pw:
+        context = launch(pw, tmp_path)
+        try:
+            page = open_page(context, server_url)
+            page.get_by_role("button", name="Line", exact=True).click()
+            run = page.get_by_role("button", name="Run line", exact=True)
+            run.wait_for()
+            # The first line scene is scenes/line-2.json: two SCARAs, each with its own model choice.
+            assert page.get_by_role("combobox", name="Line scene").input_value() == "line-2.json"
+            assert text_box(page, "Robots").input_value() == "2"
+            page.get_by_role("combobox", name="Robot 2").wait_for()
+
+            # A bad value is refused in plain sight, as in the batch mode.
+            duration = text_box(page, "Duration (s)")
+            duration.fill("0")
+            page.get_by_text("Duration must be a number from 1 to 600 s (got '0')").wait_for()
+            duration.fill("15")
+            page.get_by_text("Duration must be").wait_for(state="hidden")
+            page.get_by_role("combobox", name="Line planner").click()
+            page.get_by_role("option", name="greedy", exact=True).click()
+
+            run.click()
+            page.get_by_text("picks/min").first.wait_for(timeout=120_000)
+            for robot in ("r1 (scara4)", "r2 (scara4)"):  # the readout has a row per robot
+                page.get_by_text(robot, exact=True).wait_for()
+            assert page.locator(".uplot").count() >= 3  # value/min, picks/min, recovery
+            page.wait_for_timeout(2000)  # let the playback run a moment: cubes ride and arms move
+            page.locator(".uplot").first.scroll_into_view_if_needed()
+            shot = tmp_path / "sortcell_ui_line.png"
+            page.screenshot(path=str(shot))
+            ARTIFACTS.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(shot, ARTIFACTS / shot.name)
+
+            with page.expect_download() as info:
+                page.get_by_role("button", name="Download programs + cell manifest (zip)").click()
+            archive = tmp_path / info.value.suggested_filename
+            info.value.save_as(archive)
+        finally:
+            context.close()
+    assert archive.name.endswith(".programs.zip")
+    folder = tmp_path / "run"
+    with zipfile.ZipFile(archive) as z:
+        assert sorted(z.namelist()) == ["cell.json", "r1.json", "r2.json"]
+        z.extractall(folder)
+    verify = subprocess.run(
+        [sys.executable, "-m", "app", "verify", str(folder / "cell.json")],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert verify.returncode == 0, verify.stdout + verify.stderr

@@ -15,24 +15,40 @@ from typing import Any
 
 import viser
 
+from app.motion import MOTIONS
 from app.paths import DEFAULT_SCENE
+from app.policy import POLICIES
 from app.robot import available_robots
 from app.scene import Scene, load_scene
 from app.ui.cell import CellView
 from app.ui.controls import (
     InputError,
+    LineSettings,
     PlanSettings,
     SceneSettings,
     parse_float,
+    parse_line_settings,
     parse_plan_settings,
     parse_scene_settings,
     scene_files,
     scene_label,
 )
+from app.ui.line_board import NO_LINE_RUN, kpi_markdown
+from app.ui.line_work import LineCell, LineOutcome, line_files, report_json_bytes, series_csv_bytes
 from app.ui.listing import listing_markdown
-from app.ui.panel import NO_PLAN, PLAYBACK_RATES, ControlPanel, number_text, set_value
+from app.ui.panel import BATCH_MODE, LINE_MODE, NO_PLAN, PLAYBACK_RATES, ControlPanel
 from app.ui.scoreboard import CompareRow, compare_markdown, scoreboard_markdown
-from app.ui.session import Cell, Outcome, Session, follow_robot, program_json_bytes, trajectory_csv_bytes
+from app.ui.session import (
+    BATCH,
+    LINE,
+    Cell,
+    Outcome,
+    Session,
+    follow_robot,
+    program_json_bytes,
+    trajectory_csv_bytes,
+)
+from app.ui.widgets import number_text, set_value
 
 log = logging.getLogger(__name__)
 
@@ -83,10 +99,12 @@ class ClientPage:
         start_scene: Scene,
         label: str,
         alive: Callable[[], bool] = lambda: True,
+        lines: dict[str, Scene] | None = None,
     ):
         self.client = client
         self.alive = alive  # False once the tab has gone (before its disconnect callback has run)
         self._lock = threading.RLock()  # drawing and posing happen on several threads
+        self.lines = lines if lines is not None else {k: load_scene(p) for k, p in line_files(files).items()}
         self.view = CellView(client)
         self.panel = ControlPanel(
             client,
@@ -95,7 +113,10 @@ class ClientPage:
             robots=available_robots(),
             robot=start_scene.robot.model,
             speed=start_scene.conveyor.speed,
+            line_scenes=list(self.lines),
         )
+        if self.lines:
+            self.panel.line.fill_from(next(iter(self.lines.values())))
         self.session = Session(files=files, listener=self)
         self._wire()
         settings, _, error = self.validate()
@@ -122,6 +143,25 @@ class ClientPage:
         except InputError as exc:
             errors.append(str(exc))
         return scene, plan, "; ".join(errors)
+
+    def validate_line(self) -> tuple[LineSettings | None, str]:
+        """The line controls parsed, or the message of the first refused value."""
+        values = self.panel.line.values()
+        scene = self.lines.get(values["scene"])
+        if scene is None:
+            return None, "Line scene: there is no line scene (a scene file with a feed) to choose"
+        try:
+            settings = parse_line_settings(
+                **values,
+                scenes=list(self.lines),
+                robots=available_robots(),
+                materials=list(scene.materials),
+                policies=POLICIES,
+                motions=MOTIONS,
+            )
+        except InputError as exc:
+            return None, str(exc)
+        return settings, ""
 
     def _wire(self) -> None:
         """Every callback checks that a person caused it (the server's own value updates have no client)."""
@@ -157,7 +197,99 @@ class ClientPage:
         p.download_program.on_click(lambda _: self.download("program"))
         p.download_csv.on_click(lambda _: self.download("trajectory"))
 
+        line = p.line
+        p.mode.on_click(lambda event: self.on_mode(LINE if event.target.value == LINE_MODE else BATCH))
+        line.scene.on_update(by_user(lambda _: self.on_line_scene_changed()))
+        line.n_robots.on_update(by_user(lambda _: self.on_line_robots_changed()))
+        layout: tuple[Any, ...] = (*line.models, line.speed, line.rate, line.mix, line.camera, line.motion)
+        for handle in layout:
+            handle.on_update(by_user(lambda _: self.on_line_layout_changed()))
+        running: tuple[Any, ...] = (
+            line.duration,
+            line.seed,
+            line.policy,
+            line.planner,
+            line.compare,
+            line.hindsight,
+        )
+        for handle in running:
+            handle.on_update(by_user(lambda _: self.show_error(self.validate_line()[1])))
+
+        def run_line_clicked(_: viser.GuiEvent[Any]) -> None:
+            self.on_run_line()
+
+        line.run_button.on_click(run_line_clicked)
+        line.cancel_button.on_click(lambda _: self.session.cancel())
+        line.download_report.on_click(lambda _: self.download_line("report"))
+        line.download_series.on_click(lambda _: self.download_line("series"))
+        line.download_zip.on_click(lambda _: self.download_line("programs"))
+
     # The callbacks' work, as plain methods (tests call them directly).
+    def on_mode(self, mode: str) -> None:
+        """Mode buttons: show that mode's folders and its cell or line (laying the line out the first time)."""
+        self.session.set_mode(mode)
+        with self._lock:
+            self.panel.show_mode(BATCH_MODE if mode == BATCH else LINE_MODE)
+        if mode == LINE:
+            outcome, cell = self.session.line_outcome, self.session.line_cell
+            if outcome is not None:
+                self.show_line_outcome(outcome)
+            elif cell is not None:
+                self.show_line_cell(cell)
+            else:
+                self.on_line_layout_changed()
+        else:
+            if self.session.cell is not None:
+                self.show_cell(self.session.cell)
+                if self.session.outcome is not None:
+                    self.show_outcome(self.session.outcome)
+
+    def on_line_scene_changed(self) -> None:
+        """A line scene chosen: the controls take its layout, belt and feed, then the line is laid out."""
+        scene = self.lines.get(self.panel.line.scene.value)
+        if scene is not None:
+            with self._lock:
+                self.panel.line.fill_from(scene)
+        self.on_line_layout_changed()
+
+    def on_line_robots_changed(self) -> None:
+        settings, error = self.validate_line()
+        n = len(settings.models) if settings is not None else None
+        if n is not None:
+            with self._lock:
+                self.panel.line.show_robot_controls(n)
+        self.on_line_layout_changed()
+
+    def on_line_layout_changed(self) -> None:
+        """Line controls changed: refuse bad values, else lay out the line they describe."""
+        settings, error = self.validate_line()
+        self.show_error(error)
+        if settings is not None:
+            self.session.request_line_cell(settings)
+
+    def on_run_line(self) -> bool:
+        """Run line button: refuse bad values or a second job with a message; else run the line in the
+        worker. True if the run was queued."""
+        settings, error = self.validate_line()
+        self.show_error(error)
+        if settings is None:
+            return False
+        return self.session.request_line(settings) is not None
+
+    def download_line(self, what: str) -> None:
+        outcome = self.session.line_outcome
+        if outcome is None:
+            self.show_error("Nothing to download yet: press Run line first.")
+            return
+        if what == "report":
+            name, content = outcome.download_name(".line-report.json"), report_json_bytes(outcome.main.report)
+        elif what == "series":
+            runs = [outcome.main.curves] + ([outcome.other.curves] if outcome.other is not None else [])
+            name, content = outcome.download_name(".kpi-series.csv"), series_csv_bytes(runs)
+        else:
+            name, content = outcome.download_name(".programs.zip"), outcome.zip_bytes
+        self.client.send_file_download(name, content, save_immediately=True)
+
     def on_scene_changed(self) -> None:
         """Scene controls changed: refuse bad values, else load the cell they describe."""
         self.panel.show_random_controls()
@@ -210,7 +342,7 @@ class ClientPage:
         except InputError as exc:
             self.show_error(str(exc))
             return
-        self.show_error(self.validate()[2])  # a refused time before this one is no longer the matter
+        self.show_error(self._mode_error())  # a refused time before this one is no longer the matter
         self.render(self.session.seek(value))
 
     def on_rate(self, rate: Any) -> None:
@@ -219,7 +351,11 @@ class ClientPage:
         except InputError as exc:
             self.show_error(str(exc))
             return
-        self.show_error(self.validate()[2])
+        self.show_error(self._mode_error())
+
+    def _mode_error(self) -> str:
+        """The refusal the current mode's controls would show now ('' when they are all fine)."""
+        return self.validate_line()[1] if self.session.mode == LINE else self.validate()[2]
 
     def download(self, what: str) -> None:
         outcome = self.session.outcome
@@ -245,6 +381,13 @@ class ClientPage:
                 return
             self.view.show(playback, t)
             self.panel.show_time(t, playback.t_end)
+            if self.session.mode == LINE:
+                line = self.session.line_outcome
+                if line is not None:
+                    other = line.other
+                    self.panel.line.set_markdown(self.panel.line.kpis, "kpis", kpi_markdown(line.main, other, t))
+                    self.panel.line.show_curves(line, t)
+                return
             outcome = self.session.outcome
             if outcome is not None:
                 board = scoreboard_markdown(
@@ -264,26 +407,34 @@ class ClientPage:
     # ---------------------------------------------------------------------- SessionListener
     # Under the page's lock: the worker, the playback loop and viser's callback threads all write here, and
     # the panel's record of what each markdown element shows must stay true.
+    # Status and errors go to the folder of the mode on show; busy to both (one job at a time per tab).
     def show_status(self, text: str, fraction: float | None) -> None:
         if not self.alive():
             return
         with self._lock:
-            self.panel.show_status(text, fraction)
+            if self.session.mode == LINE:
+                self.panel.line.show_status(text, fraction)
+            else:
+                self.panel.show_status(text, fraction)
 
     def show_error(self, text: str) -> None:
         if not self.alive():
             return
         with self._lock:
-            self.panel.show_error(text)
+            if self.session.mode == LINE:
+                self.panel.line.show_error(text)
+            else:
+                self.panel.show_error(text)
 
     def show_busy(self, busy: bool) -> None:
         if not self.alive():
             return
         with self._lock:
             self.panel.show_busy(busy)
+            self.panel.line.show_busy(busy)
 
     def show_cell(self, cell: Cell) -> None:
-        if not self.alive():
+        if not self.alive() or self.session.mode != BATCH:
             return
         with self._lock:
             self.view.draw(cell.problem)
@@ -296,7 +447,7 @@ class ClientPage:
             self.render(0.0)
 
     def show_outcome(self, outcome: Outcome) -> None:
-        if not self.alive():
+        if not self.alive() or self.session.mode != BATCH:
             return
         with self._lock:
             self.panel.show_history(outcome.result.history)
@@ -320,6 +471,27 @@ class ClientPage:
         with self._lock:
             self.panel.set_markdown(self.panel.compare, "compare", compare_markdown(rows, caption))
 
+    def show_line_cell(self, cell: LineCell) -> None:
+        if not self.alive() or self.session.mode != LINE:
+            return
+        with self._lock:
+            self.view.draw_line(cell.scene, cell.reach_m, None)
+            line = self.panel.line
+            line.set_markdown(line.kpis, "kpis", NO_LINE_RUN)
+            line.show_downloads(False)
+            self.panel.show_time_range(cell.playback.t_end)
+            self.render(0.0)
+
+    def show_line_outcome(self, outcome: LineOutcome) -> None:
+        if not self.alive() or self.session.mode != LINE:
+            return
+        with self._lock:
+            self.view.draw_line(outcome.cell.scene, outcome.cell.reach_m, outcome.main.run.scene)
+            self.panel.line.show_outcome(outcome)
+            self.panel.line.show_downloads(True)
+            self.panel.show_time_range(outcome.playback.t_end)
+            self.render(self.session.clock.t)
+
 
 class PlannerServer:
     """The running planner: the viser server, one ClientPage per connected tab, and the playback loop."""
@@ -329,6 +501,7 @@ class PlannerServer:
         self.start_scene = load_scene(settings.scene_path)  # a broken scene fails here, before listening
         self.files = scene_files(Path(settings.scene_path))
         self._label = scene_label(Path(settings.scene_path), self.files)
+        self.lines = {k: load_scene(p) for k, p in line_files(self.files).items()}
         self._pages: dict[int, ClientPage] = {}
         self._pages_lock = threading.Lock()
         self._stop = threading.Event()
@@ -363,6 +536,7 @@ class PlannerServer:
                 start_scene=self.start_scene,
                 label=self._label,
                 alive=lambda: client.client_id in self.server.get_clients(),
+                lines=self.lines,
             )
         except Exception:  # the tab went away while its page was being built
             if client.client_id in self.server.get_clients():

@@ -1,8 +1,13 @@
-"""The 3D cell in one browser tab: URDF arm, belt with its pickable window, coloured bins and the cubes."""
+"""The 3D cell in one browser tab: URDF arms, belt with the pickable window, coloured bins and the cubes.
+
+A batch cell is one arm and its cubes; a line is one to four arms, each with its bins and its reach
+drawn along the belt, the camera's line across it, and the fed cubes, which appear at the belt's start.
+"""
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 import trimesh
@@ -10,12 +15,14 @@ import viser
 from viser.extras import ViserUrdf
 
 from app.problem import Problem
-from app.scene import Scene
+from app.robot import Robot, load_robot
+from app.scene import Bin, RobotPlacement, Scene
 from app.ui.playback import BIN_WALL, Playback
 
 ROOT = "/cell"
 BELT_RGB = (60, 62, 68)
 WINDOW_RGB = (255, 200, 40)
+CAMERA_RGB = (30, 30, 30)
 FLOOR_RGB = (235, 235, 232)
 CAMERA_POSITION = (0.40, -0.55, 0.72)  # m: from the bins' side, over the arm, towards the belt
 CAMERA_LOOK_AT = (0.17, 0.06, 0.0)
@@ -48,13 +55,24 @@ def window_extent(scene: Scene, segments: np.ndarray) -> tuple[float, float]:
     return float(along.min()), float(along.max())
 
 
+def camera_view(scene: Scene) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+    """Camera position and look-at point (m) that frame a line's belt from the bins' side."""
+    conv = scene.conveyor
+    mid = conv.start_xyz + conv.direction * conv.length / 2
+    back = -conv.lateral * max(0.8, 0.75 * conv.length)
+    eye = mid + back + np.array([0.0, 0.0, max(0.8, 0.6 * conv.length)])
+    look = mid + conv.direction * 0.15 * conv.length - conv.lateral * 0.1  # the panel covers the right side
+    return (float(eye[0]), float(eye[1]), float(eye[2])), (float(look[0]), float(look[1]), 0.0)
+
+
 class CellView:
-    """The scene nodes of one client's cell; `draw` (re)builds them for a cell, `show` poses them at time t."""
+    """The scene nodes of one client's cell; `draw` (re)builds them for a batch cell, `draw_line` for a
+    line, `show` poses them at time t."""
 
     def __init__(self, client: viser.ClientHandle) -> None:
         self.client = client
         self._root: viser.FrameHandle | None = None
-        self._urdf: ViserUrdf | None = None
+        self._urdfs: list[ViserUrdf] = []
         self._cubes: viser.BatchedMeshHandle | None = None
         self._sizes = np.zeros(0)
         scene = client.scene
@@ -66,33 +84,78 @@ class CellView:
         )
         client.camera.position = CAMERA_POSITION
         client.camera.look_at = CAMERA_LOOK_AT
+        self._framed = "batch"
+
+    def _frame(self, kind: str, scene: Scene) -> None:
+        """Move the camera when the tab switches between a batch cell and a line (not on every redraw)."""
+        if kind == self._framed:
+            return
+        self._framed = kind
+        if kind == "batch":
+            self.client.camera.position, self.client.camera.look_at = CAMERA_POSITION, CAMERA_LOOK_AT
+        else:
+            self.client.camera.position, self.client.camera.look_at = camera_view(scene)
+
+    def _clear(self) -> None:
+        if self._root is not None:
+            self._root.remove()
+        self._root = self.client.scene.add_frame(ROOT, show_axes=False)
+        self._urdfs, self._cubes = [], None
 
     def draw(self, problem: Problem) -> None:
-        """Replace whatever is drawn by the cell of `problem`, cubes at their t = 0 positions."""
+        """Replace whatever is drawn by the batch cell of `problem`, cubes at their t = 0 positions."""
         scene = problem.scene
         with self.client.atomic():
-            if self._root is not None:
-                self._root.remove()
-            self._root = self.client.scene.add_frame(ROOT, show_axes=False)
+            self._frame("batch", scene)
+            self._clear()
             self._draw_floor(scene)
-            self._draw_belt(scene, pickable_segments(problem))
-            self._draw_bins(scene)
-            self._draw_robot(problem)
+            self._draw_belt(scene)
+            self._draw_window(scene, pickable_segments(problem), "pickable window", f"{ROOT}/window")
+            self._draw_bins(scene.bins, scene, f"{ROOT}/bins")
+            self._draw_robot(problem.robot, scene.robot, f"{ROOT}/robot")
             self._draw_cubes(scene)
 
+    def draw_line(self, layout: Scene, reach_m: Sequence[tuple[float, float] | None], cubes: Scene | None) -> None:
+        """Replace whatever is drawn by a line: every robot with its bins and reach, the camera's line, and
+        the cubes of `cubes` (a run's batch of fed cubes; None before a run)."""
+        with self.client.atomic():
+            self._frame("line", layout)
+            self._clear()
+            self._draw_floor(layout)
+            self._draw_belt(layout)
+            self._draw_camera(layout)
+            for k, placement in enumerate(layout.robots):
+                name = f"{ROOT}/robots/{placement.id}"
+                reach = reach_m[k] if k < len(reach_m) else None
+                if reach is not None:
+                    self._draw_reach(layout, reach, f"{placement.id} reach", f"{name}_reach")
+                self._draw_bins(placement.bins, layout, f"{name}_bins")
+                self._draw_robot(load_robot(placement.model), placement, name)
+            if cubes is not None and cubes.cubes:
+                self._draw_cubes(cubes)
+
     def _draw_floor(self, scene: Scene) -> None:
+        conv = scene.conveyor
+        pts = [conv.start_xyz, conv.end_xyz]
+        for r in scene.robots:
+            pts.append(np.asarray(r.base_xyz))
+            pts += [np.asarray(b.center_xyz) for b in r.bins]
+        xy = np.array(pts)[:, :2]
+        lo, hi = xy.min(axis=0) - 0.35, xy.max(axis=0) + 0.35
+        size = np.maximum(hi - lo, (1.6, 1.2))
+        centre = (lo + hi) / 2
         self.client.scene.add_grid(
             f"{ROOT}/floor",
-            width=1.6,
-            height=1.2,
+            width=float(size[0]),
+            height=float(size[1]),
             cell_size=0.05,
             section_size=0.25,
             plane_color=FLOOR_RGB,
             plane_opacity=1.0,
-            position=(0.05, 0.0, -0.0005),
+            position=(float(centre[0]), float(centre[1]), -0.0005),
         )
 
-    def _draw_belt(self, scene: Scene, segments: np.ndarray) -> None:
+    def _draw_belt(self, scene: Scene) -> None:
         conv = scene.conveyor
         yaw = math.atan2(conv.direction[1], conv.direction[0])
         mid = conv.start_xyz + conv.direction * conv.length / 2
@@ -111,37 +174,58 @@ class CellView:
             colors=(200, 40, 40),
             thickness=0.004,
         )
-        lo, hi = window_extent(scene, segments)
-        centre = conv.start_xyz + conv.direction * (lo + hi) / 2
-        self.client.scene.add_box(
-            f"{ROOT}/window",
-            color=WINDOW_RGB,
-            dimensions=(hi - lo, conv.width, 0.002),
-            position=(centre[0], centre[1], conv.top_z + 0.0005),
-            wxyz=yaw_wxyz(yaw),
-            opacity=0.35,
+
+    def _draw_camera(self, scene: Scene) -> None:
+        """The camera's line across the belt: from there on, the planner knows a cube."""
+        conv = scene.conveyor
+        at = conv.start_xyz + conv.direction * scene.camera_at_m
+        half = conv.lateral * (conv.width / 2 + 0.03)
+        self.client.scene.add_line_segments(
+            f"{ROOT}/camera_line",
+            points=np.array([[at - half, at + half]]) + [0.0, 0.0, conv.top_z + 0.002],
+            colors=CAMERA_RGB,
+            thickness=0.006,
         )
+        x, y, z = (float(v) for v in at + half + [0.0, 0.0, conv.top_z + 0.01])
+        self.client.scene.add_label(f"{ROOT}/camera_label", "camera", position=(x, y, z), font_screen_scale=0.7)
+
+    def _draw_window(self, scene: Scene, segments: np.ndarray, label: str, name: str) -> None:
+        lo, hi = window_extent(scene, segments)
+        self._draw_reach(scene, (lo, hi), label, name)
         colors = np.array([rgb255(scene.materials[c.material].rgb) for c in scene.cubes], dtype=np.uint8)
         self.client.scene.add_line_segments(
-            f"{ROOT}/window_per_cube",
+            f"{name}_per_cube",
             points=segments,
             colors=np.repeat(colors[:, None, :], 2, axis=1),
             thickness=0.003,
         )
+
+    def _draw_reach(self, scene: Scene, along: tuple[float, float], label: str, name: str) -> None:
+        """A translucent stretch of belt, `along` = (from, to) m from its start, with its label beside it."""
+        conv = scene.conveyor
+        lo, hi = along
+        yaw = math.atan2(conv.direction[1], conv.direction[0])
+        centre = conv.start_xyz + conv.direction * (lo + hi) / 2
+        self.client.scene.add_box(
+            name,
+            color=WINDOW_RGB,
+            dimensions=(max(hi - lo, 1e-3), conv.width, 0.002),
+            position=(centre[0], centre[1], conv.top_z + 0.0005),
+            wxyz=yaw_wxyz(yaw),
+            opacity=0.35,
+        )
+        side = centre + conv.lateral * (conv.width / 2 + 0.01)
         self.client.scene.add_label(
-            f"{ROOT}/window_label",
-            "pickable window",
-            position=(centre[0], centre[1] + conv.width / 2 + 0.01, conv.top_z + 0.01),
-            font_screen_scale=0.7,
+            f"{name}_label", label, position=(side[0], side[1], conv.top_z + 0.01), font_screen_scale=0.7
         )
 
-    def _draw_bins(self, scene: Scene) -> None:
-        for b, bn in enumerate(scene.bins):
+    def _draw_bins(self, bins: Sequence[Bin], scene: Scene, root: str) -> None:
+        for b, bn in enumerate(bins):
             rgb = rgb255(scene.materials[bn.material].rgb)
             sx, sy, sz = (float(v) for v in bn.size_xyz)
             cx, cy, cz = (float(v) for v in bn.center_xyz)
             bottom, w = cz - sz / 2, BIN_WALL
-            name = f"{ROOT}/bins/{b}"
+            name = f"{root}/{b}"
             self.client.scene.add_box(
                 f"{name}/floor", color=rgb, dimensions=(sx, sy, w), position=(cx, cy, bottom + w / 2)
             )
@@ -168,17 +252,12 @@ class CellView:
                 font_screen_scale=0.7,
             )
 
-    def _draw_robot(self, problem: Problem) -> None:
-        placement = problem.scene.robot
+    def _draw_robot(self, robot: Robot, placement: RobotPlacement, name: str) -> None:
         x, y, z = (float(v) for v in placement.base_xyz)
-        self.client.scene.add_frame(
-            f"{ROOT}/robot",
-            show_axes=False,
-            position=(x, y, z),
-            wxyz=yaw_wxyz(placement.base_yaw),
-        )
-        self._urdf = ViserUrdf(self.client, problem.robot.urdf_path, root_node_name=f"{ROOT}/robot")
-        self._urdf.update_cfg(problem.robot.home_q)
+        self.client.scene.add_frame(name, show_axes=False, position=(x, y, z), wxyz=yaw_wxyz(placement.base_yaw))
+        urdf = ViserUrdf(self.client, robot.urdf_path, root_node_name=name)
+        urdf.update_cfg(robot.home_q)
+        self._urdfs.append(urdf)
 
     def _draw_cubes(self, scene: Scene) -> None:
         box = trimesh.creation.box(extents=(1.0, 1.0, 1.0))
@@ -191,19 +270,22 @@ class CellView:
             faces=box.faces,
             batched_wxyzs=np.tile([1.0, 0.0, 0.0, 0.0], (n, 1)),
             batched_positions=np.array([c.xyz for c in scene.cubes]),
-            batched_scales=self._sizes,
+            batched_scales=np.zeros(n, dtype=np.float32),  # the first show() places and sizes them
             batched_colors=colors,
             flat_shading=True,
             lod="off",
         )
 
     def show(self, playback: Playback, t: float) -> None:
-        """Pose the arm and the cubes at playback time t (s); cubes that are gone are shrunk to nothing."""
-        if self._urdf is None or self._cubes is None:
+        """Pose the arms and the cubes at playback time t (s); cubes not on show are shrunk to nothing."""
+        if not self._urdfs:
             return
-        poses = playback.cube_poses(t)
         with self.client.atomic():
-            self._urdf.update_cfg(playback.q_at(t))
+            for k, urdf in enumerate(self._urdfs[: playback.n_arms]):
+                urdf.update_cfg(playback.q_at(t, k))
+            if self._cubes is None or len(self._sizes) != playback.n_cubes:
+                return
+            poses = playback.cube_poses(t)
             self._cubes.batched_positions = poses.p_world.astype(np.float32)
             self._cubes.batched_wxyzs = poses.wxyz.astype(np.float32)
             self._cubes.batched_scales = np.where(poses.visible, self._sizes, 0.0).astype(np.float32)

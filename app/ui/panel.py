@@ -19,26 +19,21 @@ from app.ui.controls import (
     accepted_number,
     accepted_whole,
 )
+from app.ui.line_panel import LinePanel
+from app.ui.widgets import number_text, set_value
 
 if TYPE_CHECKING:
-    from viser._gui_handles import _GuiInputHandle  # the base of every input handle, the progress bar's too
+    pass  # the base of every input handle, the progress bar's too
 
 PLAYBACK_RATES = (0.1, 10.0)  # playback seconds per wall-clock second
 NO_PLAN = "No plan yet: choose a planner and press **Plan**."
+BATCH_MODE, LINE_MODE = "Batch cell", "Line"  # the Mode buttons' labels
+MODE_NOTES = {
+    BATCH_MODE: "One robot, one batch of cubes known at t = 0: plan it.",
+    LINE_MODE: "A sorting line: a fed stream seen by a camera, one to four robots. Set it up, press **Run line**.",
+}
 
 T = TypeVar("T")
-
-
-def number_text(value: float) -> str:
-    """A number as its box shows it: shortest exact form, no float noise (0.03, not 0.030000000000000002)."""
-    return str(int(value)) if float(value).is_integer() else repr(float(value))
-
-
-def set_value(handle: _GuiInputHandle[T], value: T) -> None:
-    """`handle.value = value`: sends the value to the browser and runs the handle's update callbacks."""
-    # viser defines the `value` setter apart from its getter (another method sits between), so mypy
-    # sees only the getter and takes the property as read-only; at run time it is settable.
-    handle.value = value  # type: ignore[misc]
 
 
 class ControlPanel:
@@ -53,6 +48,7 @@ class ControlPanel:
         robots: list[str],
         robot: str,
         speed: float,
+        line_scenes: list[str],
     ) -> None:
         gui = client.gui
         self.client = client
@@ -67,14 +63,19 @@ class ControlPanel:
         def number_box(label: str, value: float, accepted: str, *, visible: bool = True) -> viser.GuiTextHandle:
             return gui.add_text(label, number_text(value), hint=accepted, visible=visible)
 
-        with gui.add_folder("Cell"):
+        self.mode = gui.add_button_group("Mode", (BATCH_MODE, LINE_MODE))
+        self.mode_note = gui.add_markdown(MODE_NOTES[BATCH_MODE])
+
+        self.cell_folder = gui.add_folder("Cell")
+        with self.cell_folder:
             self.scene = gui.add_dropdown("Scene", [*scenes, RANDOM_SCENE], initial_value=scene)
             self.scene_seed = number_box("Scene seed", 1, accepted_whole(*SEED_RANGE), visible=False)
             self.n_cubes = number_box("Cubes", 9, accepted_whole(*CUBES_RANGE), visible=False)
             self.robot = gui.add_dropdown("Robot", robots, initial_value=robot)
             self.speed = number_box("Belt speed (m/s)", speed, accepted_number(*SPEED_RANGE, "m/s"))
 
-        with gui.add_folder("Planner"):
+        self.planner_folder = gui.add_folder("Planner")
+        with self.planner_folder:
             self.planner = gui.add_dropdown("Planner", list(PLANNER_NAMES), initial_value=DEFAULT_PLANNER)
             self.plan_seed = number_box("Planner seed", 0, accepted_whole(*SEED_RANGE))
             self.population = number_box("Population", defaults["population"], accepted_whole(*POPULATION_RANGE))
@@ -94,6 +95,8 @@ class ControlPanel:
             self.status = gui.add_markdown("")
             self.error = gui.add_markdown("", visible=False)
 
+        self.line = LinePanel(client, scenes=line_scenes, robots=robots)
+
         with gui.add_folder("Playback"):
             self.play_pause = gui.add_button_group("Playback", ("Play", "Pause"))
             self.time = gui.add_slider("Time (s)", min=0.0, max=1.0, step=0.01, initial_value=0.0)
@@ -102,10 +105,15 @@ class ControlPanel:
             )
             self.clock = gui.add_markdown("t = 0.00 s")
 
-        with gui.add_folder("Scoreboard"):
+        self.line.add_result_folders()
+
+        self.batch_folders = [self.cell_folder, self.planner_folder]
+        self.scoreboard_folder = gui.add_folder("Scoreboard")
+        with self.scoreboard_folder:
             self.scoreboard = gui.add_markdown(NO_PLAN)
 
-        with gui.add_folder("GA convergence"):
+        self.convergence_folder = gui.add_folder("GA convergence")
+        with self.convergence_folder:
             self.convergence_note = gui.add_markdown("Plan with a GA to see its best value per generation.")
             self.convergence = gui.add_uplot(
                 data=(np.zeros(1), np.zeros(1)),
@@ -117,10 +125,12 @@ class ControlPanel:
                 visible=False,
             )
 
-        with gui.add_folder("Compare all planners"):
+        self.compare_folder = gui.add_folder("Compare all planners")
+        with self.compare_folder:
             self.compare = gui.add_markdown("Press **Compare all** to run every planner on this cell.")
 
-        with gui.add_folder("Program"):
+        self.program_folder = gui.add_folder("Program")
+        with self.program_folder:
             self.download_program = gui.add_button(
                 "Download program (JSON)", icon=viser.Icon.DOWNLOAD, disabled=True
             )
@@ -129,7 +139,16 @@ class ControlPanel:
             )
             self.listing = gui.add_markdown("")
 
+        self.batch_folders += [self.scoreboard_folder, self.convergence_folder, self.compare_folder]
+        self.batch_folders.append(self.program_folder)
         self._shown: dict[str, str] = {}  # markdown last sent per element, to send only changes
+
+    def show_mode(self, mode: str) -> None:
+        """Show the folders of one mode (BATCH_MODE or LINE_MODE); the playback folder serves both."""
+        for folder in self.batch_folders:
+            folder.visible = mode == BATCH_MODE
+        self.line.set_visible(mode == LINE_MODE)
+        self.set_markdown(self.mode_note, "mode", MODE_NOTES[mode])
 
     # ----------------------------------------------------------------------------------- reading
     def scene_values(self) -> dict[str, Any]:

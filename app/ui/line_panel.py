@@ -1,0 +1,276 @@
+"""The line mode's controls and results in one browser tab: it owns their GUI handles and shows what it is told.
+
+The setup folder describes a line (a line scene, then robots, belt, feed, camera, duration, policy,
+planner, motion and what to compare with) and runs it; the results folders hold the KPI readout at the
+playback time, uPlot curves of the KPIs up to that time, and the downloads.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+import numpy as np
+import viser
+
+from app.motion import MOTIONS
+from app.planning import DEFAULT_PLANNER, PLANNER_NAMES
+from app.policy import DEFAULT_POLICY, POLICIES
+from app.scene import Scene
+from app.ui.controls import (
+    CAMERA_RANGE,
+    DURATION_RANGE,
+    FEED_RATE_RANGE,
+    LINE_SPEED_RANGE,
+    NO_COMPARISON,
+    OWN_MOTION,
+    ROBOTS_RANGE,
+    SEED_RANGE,
+    accepted_number,
+    accepted_whole,
+    comparison_choices,
+)
+from app.ui.line_board import NO_LINE_RUN
+from app.ui.line_work import KpiCurves, LineOutcome, upto
+from app.ui.widgets import number_text, set_value
+
+DEFAULT_DURATION_S = 30.0  # s of feed: a two-robot line runs in about as long on this machine
+ROBOT_COLORS = ("#1f77b4", "#ff7f0e", "#9467bd", "#8c564b")  # r1..r4 in the curves
+LINE_COLOR = "#222222"
+COMPARED_COLOR = "#d62728"
+MATERIAL_COLORS = {"green": "#2ca02c", "blue": "#1f77b4", "red": "#d62728"}
+PLOT_MIN_INTERVAL_S = 0.25  # wall s between two updates of the curves while playing
+
+
+def mix_text(scene: Scene) -> str:
+    """A scene's feed mix as the Mix box shows it, in the scene's material order."""
+    assert scene.feed is not None
+    return ", ".join(number_text(scene.feed.mix.get(m, 0.0)) for m in scene.materials)
+
+
+class LinePanel:
+    """GUI of the line mode. Built in two steps, so that its folders sit among the batch mode's (viser
+    orders elements by creation): the setup folder here, the results with `add_result_folders`."""
+
+    def __init__(self, client: viser.ClientHandle, *, scenes: list[str], robots: list[str]) -> None:
+        gui = client.gui
+        self.client = client
+
+        def number_box(label: str, value: float, accepted: str) -> viser.GuiTextHandle:
+            return gui.add_text(label, number_text(value), hint=accepted)
+
+        self.setup = gui.add_folder("Line", visible=False)
+        with self.setup:
+            self.scene = gui.add_dropdown(
+                "Line scene", scenes or ["(no line scenes)"], initial_value=scenes[0] if scenes else None
+            )
+            self.n_robots = number_box("Robots", 1, accepted_whole(*ROBOTS_RANGE))
+            self.models = [
+                gui.add_dropdown(f"Robot {k + 1}", robots, initial_value=robots[0], visible=k == 0)
+                for k in range(ROBOTS_RANGE[1])
+            ]
+            self.speed = number_box("Line belt speed (m/s)", 0.03, accepted_number(*LINE_SPEED_RANGE, "m/s"))
+            self.rate = number_box("Feed rate (cubes/s)", 0.8, accepted_number(*FEED_RATE_RANGE, "cubes/s"))
+            self.mix = gui.add_text("Mix", "0.5, 0.3, 0.2", hint="share of each material, in the scene's order")
+            self.camera = number_box(
+                "Camera at (m)", 0.1, accepted_number(*CAMERA_RANGE, "m from the belt's start")
+            )
+            self.duration = number_box("Duration (s)", DEFAULT_DURATION_S, accepted_number(*DURATION_RANGE, "s"))
+            self.seed = number_box("Stream seed", 1, accepted_whole(*SEED_RANGE))
+            self.policy = gui.add_dropdown("Policy", list(POLICIES), initial_value=DEFAULT_POLICY)
+            self.planner = gui.add_dropdown("Line planner", list(PLANNER_NAMES), initial_value=DEFAULT_PLANNER)
+            self.motion = gui.add_dropdown("Motion", [OWN_MOTION, *MOTIONS], initial_value=OWN_MOTION)
+            self.compare = gui.add_dropdown("Compare with", comparison_choices(1, POLICIES))
+            self.hindsight = gui.add_checkbox("Hindsight bound", False, hint="exact optimum, up to 40 cubes fed")
+            self.run_button = gui.add_button("Run line", color="green", icon=viser.Icon.PLAYER_PLAY)
+            self.cancel_button = gui.add_button("Cancel line", color="red", visible=False)
+            self.progress = gui.add_progress_bar(0.0, visible=False, animated=True)
+            self.status = gui.add_markdown("")
+            self.error = gui.add_markdown("", visible=False)
+        self.results: list[viser.GuiFolderHandle] = []
+        self.plots: dict[str, viser.GuiUplotHandle] = {}
+        self._shown: dict[str, str] = {}
+        self._plotted_n, self._plotted_at = -1, 0.0
+
+    def add_result_folders(self) -> None:
+        """The KPI and download folders, placed after the playback folder."""
+        gui = self.client.gui
+        self.kpi_folder = gui.add_folder("Line KPIs", visible=False)
+        with self.kpi_folder:
+            self.kpis = gui.add_markdown(NO_LINE_RUN)
+        self.download_folder = gui.add_folder("Line downloads", visible=False)
+        with self.download_folder:
+            self.download_report = gui.add_button(
+                "Download line report (JSON)", icon=viser.Icon.DOWNLOAD, disabled=True
+            )
+            self.download_series = gui.add_button(
+                "Download KPI series (CSV)", icon=viser.Icon.DOWNLOAD, disabled=True
+            )
+            self.download_zip = gui.add_button(
+                "Download programs + cell manifest (zip)", icon=viser.Icon.DOWNLOAD, disabled=True
+            )
+        self.results = [self.kpi_folder, self.download_folder]
+
+    # ----------------------------------------------------------------------------------- reading
+    def values(self) -> dict[str, Any]:
+        return {
+            "scene": self.scene.value,
+            "n_robots": self.n_robots.value,
+            "models": [m.value for m in self.models],
+            "speed": self.speed.value,
+            "rate_per_s": self.rate.value,
+            "mix": self.mix.value,
+            "camera_at_m": self.camera.value,
+            "duration_s": self.duration.value,
+            "seed": self.seed.value,
+            "policy": self.policy.value,
+            "planner": self.planner.value,
+            "motion": self.motion.value,
+            "compare": self.compare.value,
+            "hindsight": self.hindsight.value,
+        }
+
+    # ----------------------------------------------------------------------------------- showing
+    def set_visible(self, visible: bool) -> None:
+        self.setup.visible = visible
+        for folder in self.results:
+            folder.visible = visible
+
+    def set_markdown(self, handle: viser.GuiMarkdownHandle, key: str, text: str) -> None:
+        if self._shown.get(key) != text:
+            self._shown[key] = text
+            handle.content = text
+
+    def show_error(self, text: str) -> None:
+        self.set_markdown(self.error, "error", f"**⚠ {text}**" if text else "")
+        self.error.visible = bool(text)
+
+    def show_status(self, text: str, fraction: float | None) -> None:
+        self.set_markdown(self.status, "status", text)
+        if fraction is None:
+            self.progress.visible = False
+        else:
+            set_value(self.progress, float(np.clip(100.0 * fraction, 0.0, 100.0)))
+            self.progress.visible = fraction < 1.0
+
+    def show_busy(self, busy: bool) -> None:
+        self.run_button.disabled = busy
+        self.cancel_button.visible = busy
+        if busy:
+            set_value(self.progress, 0.0)
+            self.progress.visible = True
+
+    def fill_from(self, scene: Scene) -> None:
+        """The controls take a line scene's own layout, belt and feed (a new line scene was chosen)."""
+        assert scene.feed is not None
+        set_value(self.n_robots, str(len(scene.robots)))
+        for k, r in enumerate(scene.robots):
+            set_value(self.models[k], r.model)
+        set_value(self.speed, number_text(scene.conveyor.speed))
+        set_value(self.rate, number_text(scene.feed.rate_per_s))
+        set_value(self.mix, mix_text(scene))
+        set_value(self.camera, number_text(scene.camera_at_m))
+        self.show_robot_controls(len(scene.robots))
+
+    def show_robot_controls(self, n: int) -> None:
+        """As many model choices as robots; the comparisons that make sense for n robots."""
+        for k, m in enumerate(self.models):
+            m.visible = k < n
+        choices = comparison_choices(n, POLICIES)
+        self.compare.options = choices
+        if self.compare.value not in choices:
+            set_value(self.compare, NO_COMPARISON)
+        self.policy.disabled = n == 1
+
+    def show_downloads(self, enabled: bool) -> None:
+        for b in (self.download_report, self.download_series, self.download_zip):
+            b.disabled = not enabled
+
+    # ------------------------------------------------------------------------------------- curves
+    def show_outcome(self, outcome: LineOutcome) -> None:
+        """Rebuild the curves for this run's robots and the run compared with (drawn from t = 0 on)."""
+        for plot in self.plots.values():
+            plot.remove()
+        self.plots = {}
+        self._plotted_n, self._plotted_at = -1, 0.0
+        gui = self.client.gui
+        main, other = outcome.main.curves, outcome.other.curves if outcome.other is not None else None
+        materials = outcome.cell.scene.materials
+        with self.kpi_folder:
+            for key, title in (("value_per_min", "value per minute"), ("picks_per_min", "picks/min")):
+                series: list[Any] = [
+                    {"label": "t (s)"},
+                    {"label": f"line: {main.label}", "stroke": LINE_COLOR, "width": 2},
+                ]
+                series += [
+                    {"label": rid, "stroke": ROBOT_COLORS[k % len(ROBOT_COLORS)], "width": 1}
+                    for k, rid in enumerate(r for r in main.value if r != "line")
+                ]
+                if other is not None:
+                    series.append(
+                        {"label": f"compared: {other.label}", "stroke": COMPARED_COLOR, "width": 2, "dash": [6, 4]}
+                    )
+                self.plots[key] = gui.add_uplot(
+                    data=tuple(np.zeros(1) for _ in series),
+                    series=tuple(series),
+                    title=title + " (sliding minute)",
+                    scales={"x": {"time": False}},
+                    axes=({"label": "t (s)"}, {"label": title}),
+                    aspect=1.6,
+                )
+            series = [{"label": "t (s)"}, {"label": "total", "stroke": LINE_COLOR, "width": 2}]
+            series += [
+                {"label": m, "stroke": MATERIAL_COLORS.get(mat.color, "#7f7f7f"), "width": 1}
+                for m, mat in materials.items()
+            ]
+            if other is not None:
+                series.append(
+                    {
+                        "label": f"compared total: {other.label}",
+                        "stroke": COMPARED_COLOR,
+                        "width": 2,
+                        "dash": [6, 4],
+                    }
+                )
+            self.plots["recovery"] = gui.add_uplot(
+                data=tuple(np.zeros(1) for _ in series),
+                series=tuple(series),
+                title="recovery (value sorted / value decided)",
+                scales={"x": {"time": False}, "y": {"auto": False, "range": [0.0, 1.0]}},
+                axes=({"label": "t (s)"}, {"label": "recovery"}),
+                aspect=1.6,
+            )
+
+    def show_curves(self, outcome: LineOutcome, t: float) -> None:
+        """The curves up to playback time t (only when a new point has come into view)."""
+        main = outcome.main.curves
+        other = outcome.other.curves if outcome.other is not None else None
+        n = max(1, upto(main, t))
+        now = time.monotonic()
+        if n == self._plotted_n or not self.plots:
+            return
+        fast = 0 <= self._plotted_n < n < len(main.t) and now - self._plotted_at < PLOT_MIN_INTERVAL_S
+        if fast:
+            return  # playing fast: a few updates a second are enough (scrubbing back always redraws)
+        self._plotted_n, self._plotted_at = n, now
+        x = main.t[:n]
+
+        def aligned(curves: KpiCurves, y: np.ndarray) -> np.ndarray:
+            """A curve on the main run's clock: the compared run may be shorter or longer."""
+            if curves is main:
+                return np.asarray(y[:n], dtype=float)
+            out = np.full(n, np.nan)
+            m = min(n, len(curves.t))
+            out[:m] = y[:m]
+            return out
+
+        for key in ("value_per_min", "picks_per_min"):
+            cols = [x, *(aligned(main, getattr(main, key)[r]) for r in main.value)]
+            if other is not None:
+                cols.append(aligned(other, getattr(other, key)["line"]))
+            self.plots[key].data = tuple(cols)
+        cols = [x, aligned(main, main.recovery)]
+        cols += [aligned(main, main.recovery_per_material[m]) for m in main.recovery_per_material]
+        if other is not None:
+            cols.append(aligned(other, other.recovery))
+        self.plots["recovery"].data = tuple(cols)

@@ -1,0 +1,165 @@
+"""Benchmark of the browser's line playback: what one frame of the server's loop costs with four robots.
+
+Run: .venv/bin/python benchmarks/bench_ui_frame.py [--frames 250] [--duration 60] [--json out.json]
+
+A real planner server (viser, 127.0.0.1) with one connected websocket client that drains what it is
+sent (a browser tab without the rendering); its page plays a line run of four robots (scenes/line-3.json
+laid out with scara4, scara4, gantry4, scara4 by app.layout, fed 6 cubes/s) with about 150 cubes on show.
+Each frame is the page's `render(t)`: every arm's joints (ViserUrdf), every cube's pose, the KPI readout and the
+curves, as the playback loop calls it 25 times a second (app.ui.app.FRAME_S = 40 ms). Reported: median
+and p95 wall ms of a frame and its parts (cube poses; the 3D update; the readout and curves), and the
+share of the 40 ms budget the median takes. Not a test: the machine is shared.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import threading
+import time
+from typing import Any
+
+import msgspec
+import numpy as np
+import viser
+from websockets.exceptions import ConnectionClosed
+from websockets.sync.client import connect
+
+from app.ui import start
+from app.ui.app import FRAME_S
+from app.ui.controls import NO_COMPARISON, LineSettings, scene_files
+from app.ui.line_work import load_line_cell, run_line_outcome
+from app.ui.session import LINE
+
+MODELS = ("scara4", "scara4", "gantry4", "scara4")
+
+
+class DrainingTab:
+    """A websocket client speaking viser's protocol that reports a camera and reads everything it is sent."""
+
+    def __init__(self, port: int) -> None:
+        self.ws = connect(f"ws://127.0.0.1:{port}", subprotocols=[f"viser-v{viser.__version__}"], max_size=None)
+        camera = {
+            "type": "ViewerCameraMessage",
+            "wxyz": [1.0, 0.0, 0.0, 0.0],
+            "position": [0.4, -0.6, 0.5],
+            "fov": 1.0,
+            "near": 0.01,
+            "far": 100.0,
+            "image_height": 600,
+            "image_width": 800,
+            "look_at": [0.0, 0.0, 0.0],
+            "up_direction": [0.0, 0.0, 1.0],
+        }
+        self.ws.send(msgspec.msgpack.encode(camera))
+        self.received = 0  # bytes
+        threading.Thread(target=self._drain, daemon=True).start()
+
+    def _drain(self) -> None:
+        try:
+            while True:
+                msg = self.ws.recv()
+                self.received += len(msg)
+        except (ConnectionClosed, OSError):
+            pass
+
+
+def stats(ms: list[float]) -> dict[str, float]:
+    return {"median_ms": float(np.median(ms)), "p95_ms": float(np.percentile(ms, 95))}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--frames", type=int, default=250, help="frames timed (10 s of playback at 25 fps)")
+    ap.add_argument("--duration", type=float, default=30.0, help="s of feed in the line run")
+    ap.add_argument("--rate", type=float, default=6.0, help="cubes fed a second (6: about 150 on show)")
+    ap.add_argument("--json", default=None)
+    args = ap.parse_args()
+
+    settings = LineSettings(
+        scene="line-3.json",
+        models=MODELS,
+        speed=0.25,
+        rate_per_s=args.rate,
+        mix=(0.5, 0.3, 0.2),
+        camera_at_m=0.1,
+        duration_s=args.duration,
+        seed=1,
+        policy="independent",  # the frame's cost does not depend on who chose the picks
+        planner="greedy",
+        motion=None,
+        compare=NO_COMPARISON,
+        hindsight=False,
+    )
+    t0 = time.perf_counter()
+    cell = load_line_cell(settings, scene_files())
+    outcome = run_line_outcome(cell, lambda _text, _fraction: None)
+    print(f"line run: {len(outcome.main.run.cubes)} cubes fed, built in {time.perf_counter() - t0:.1f} s")
+
+    planner = start(port=0)
+    try:
+        before = set(planner.pages())
+        tab = DrainingTab(planner.port)
+        while not set(planner.pages()) - before:
+            time.sleep(0.05)
+        (cid,) = set(planner.pages()) - before
+        page = planner.pages()[cid]
+        page.session.when_idle().result(timeout=60)
+        page.session.set_mode(LINE)
+        page.session.line_cell, page.session.line_outcome = cell, outcome
+        page.panel.show_mode("Line")
+        page.show_line_outcome(outcome)
+        pb = outcome.playback
+        # Start where the most cubes are on show, so that the frames hold about 150 of them.
+        ts = np.arange(0.0, pb.t_end, 0.5)
+        shown = [int(pb.cube_poses(float(t)).visible.sum()) for t in ts]
+        t_start = float(ts[int(np.argmax(shown))]) - args.frames * FRAME_S / 2
+        t_start = max(0.0, t_start)
+        frame, poses, view, board, on_show = [], [], [], [], []
+        for k in range(args.frames):
+            t = t_start + k * FRAME_S
+            a = time.perf_counter()
+            p = pb.cube_poses(t)
+            b = time.perf_counter()
+            page.view.show(pb, t)
+            c = time.perf_counter()
+            page.render(t)  # the whole frame as the loop runs it (poses and view again, then the panel)
+            d = time.perf_counter()
+            poses.append(1e3 * (b - a))
+            view.append(1e3 * (c - b))
+            frame.append(1e3 * (d - c))
+            board.append(max(0.0, 1e3 * (d - c) - 1e3 * (c - a)))
+            on_show.append(int(p.visible.sum()))
+            time.sleep(max(0.0, FRAME_S - (time.perf_counter() - a)))  # at the loop's pace, as a tab sees it
+        sent_mb = tab.received / 1e6
+    finally:
+        planner.stop()
+    out: dict[str, Any] = {
+        "robots": len(MODELS),
+        "cubes_fed": len(outcome.main.run.cubes),
+        "cubes_on_show": {"min": min(on_show), "median": float(np.median(on_show)), "max": max(on_show)},
+        "frame": stats(frame),
+        "cube_poses": stats(poses),
+        "view_update": stats(view),
+        "readout_and_curves": stats(board),
+        "budget_ms": 1e3 * FRAME_S,
+        "sent_mb": sent_mb,
+    }
+    out["median_share_of_budget"] = out["frame"]["median_ms"] / out["budget_ms"]
+    print(
+        f"{args.frames} frames, {len(MODELS)} robots, cubes on show {min(on_show)}-{max(on_show)} "
+        f"(median {np.median(on_show):.0f})"
+    )
+    for key in ("frame", "cube_poses", "view_update", "readout_and_curves"):
+        print(f"  {key:20s} median {out[key]['median_ms']:6.2f} ms  p95 {out[key]['p95_ms']:6.2f} ms")
+    print(
+        f"  a frame's median is {100 * out['median_share_of_budget']:.0f} % of the {out['budget_ms']:.0f} ms "
+        f"budget; {sent_mb:.1f} MB sent to the tab"
+    )
+    if args.json:
+        with open(args.json, "w") as f:
+            json.dump(out, f, indent=2)
+
+
+if __name__ == "__main__":
+    main()

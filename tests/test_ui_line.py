@@ -236,6 +236,8 @@ def test_sorted_cubes_rest_in_the_bin_of_their_material_at_the_robot_that_sorted
         bn = bins[(c["robot"], c["material"])]
         assert end.state[i] == IN_BIN
         assert np.all(np.abs(end.p_world[i][:2] - bn.center_xyz[:2]) <= bn.size_xyz[:2] / 2)
+        bottom = bn.center_xyz[2] - bn.size_xyz[2] / 2
+        assert bottom < end.p_world[i][2] < bottom + bn.size_xyz[2]  # a full bin does not grow a tower
     lost = [ids.index(c["id"]) for c in outcome.main.report["cubes"] if c["outcome"] == "lost"]
     assert all(not end.visible[i] for i in lost)
 

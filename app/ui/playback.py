@@ -23,6 +23,7 @@ GRAVITY = 9.81  # m/s^2: a released cube drops freely into its bin
 BIN_WALL = 0.004  # m: wall and floor thickness of the drawn bins (cubes rest on the floor)
 SLOT_PITCH = 1.15  # slot spacing in a bin, in cube sizes
 END_MARGIN = 1.0  # s: the playback runs this long past the last thing that happens
+MAX_LAYERS = 2  # cubes stack at most this high in a drawn bin: two layers fill the 6 cm bins
 
 UPSTREAM, BELT, CARRIED, FALLING, IN_BIN, GONE = "upstream", "belt", "carried", "falling", "in_bin", "gone"
 
@@ -93,6 +94,7 @@ def bin_slots(problem: Problem, b: int, count: int, size: float) -> np.ndarray:
     out = np.zeros((count, 3))
     for k in range(count):
         layer, cell = divmod(k, len(cells))
+        layer = min(layer, MAX_LAYERS - 1)  # a long line's full bin: the last layer takes the rest
         r, c = cells[cell]
         out[k] = [
             bn.center_xyz[0] + (c - (cols - 1) / 2) * pitch,

@@ -483,3 +483,64 @@ def test_serve_prints_its_address_and_exits_cleanly_on_ctrl_c():
         if proc.poll() is None:
             proc.kill()
             proc.wait()
+
+
+def test_a_tab_in_line_mode_runs_the_line_while_another_tab_keeps_its_batch_cell(planner: PlannerServer):
+    line_tab, line_page = open_tab(planner)
+    batch_tab, batch_page = open_tab(planner)
+    try:
+        line_page.on_mode("line")
+        p, lp = line_page.panel, line_page.panel.line
+        assert lp.setup.visible and not p.cell_folder.visible and not p.scoreboard_folder.visible
+        wait_for(lambda: line_page.session.line_cell is not None, what="the line's layout")
+        line_page.session.when_idle().result(timeout=60)  # drawn, too
+        assert [r.id for r in line_page.session.line_cell.scene.robots] == ["r1", "r2"]  # line-2.json
+        assert len(line_page.view._urdfs) == 2  # both robots drawn
+
+        lp.n_robots.value = "3"  # a robot added takes the model before it and is laid out downstream
+        line_page.on_line_robots_changed()
+        assert lp.models[2].visible and lp.models[2].value == "scara4" and not lp.models[3].visible
+        assert "robots: 2" in lp.compare.options
+        line_page.session.when_idle().result(timeout=60)
+        assert [r.model for r in line_page.session.line_cell.scene.robots] == ["scara4"] * 3
+        assert len(line_page.view._urdfs) == 3 and not lp.error.visible
+        lp.n_robots.value = "2"
+        line_page.on_line_robots_changed()
+        line_page.session.when_idle().result(timeout=60)
+
+        lp.scene.value = "line-3.json"  # another line scene: the controls take its robots, belt and feed
+        line_page.on_line_scene_changed()
+        assert [m.value for m in lp.models[:3]] == ["scara4", "scara4", "gantry4"] and lp.n_robots.value == "3"
+        assert lp.rate.value == "4"
+        lp.scene.value = "line-2.json"
+        line_page.on_line_scene_changed()
+        line_page.session.when_idle().result(timeout=60)
+        assert lp.n_robots.value == "2" and not lp.models[2].visible
+
+        lp.duration.value = "0"  # refused in plain sight: nothing runs
+        line_page.show_error(line_page.validate_line()[1])
+        assert lp.error.visible and "Duration must be a number from 1 to 600 s (got '0')" in lp.error.content
+        assert not line_page.on_run_line()
+        lp.duration.value = "6"
+        lp.planner.value = "greedy"
+        lp.compare.value = "policy: independent"
+        assert line_page.on_run_line()
+        wait_for(lambda: line_page.session.line_outcome is not None, timeout=300, what="the line run")
+        line_page.session.when_idle().result(timeout=60)
+        wait_for(lambda: "picks/min" in lp.kpis.content, what="the KPI readout")
+        assert set(lp.plots) == {"value_per_min", "picks_per_min", "recovery"}
+        assert not lp.download_zip.disabled
+        line_page.on_play(False)
+        line_page.on_scrub(5.0)
+        assert "| at t = 5.0 s |" in lp.kpis.content and "compared: independent (r1+r2)" in lp.kpis.content
+        for what in ("report", "series", "programs"):
+            line_page.download_line(what)  # sends the file to the tab; must not raise
+
+        # The other tab has its own state: still the batch mode on its own cell, no line run.
+        assert batch_page.session.mode == "batch" and batch_page.session.line_outcome is None
+        assert batch_page.panel.cell_folder.visible and not batch_page.panel.line.setup.visible
+        line_page.on_mode("batch")  # and back: the batch cell is shown again
+        assert p.cell_folder.visible and not lp.setup.visible and len(line_page.view._urdfs) == 1
+    finally:
+        close_tab(line_tab, line_page)
+        close_tab(batch_tab, batch_page)

@@ -87,6 +87,7 @@ class LinePanel:
             self.progress = gui.add_progress_bar(0.0, visible=False, animated=True)
             self.status = gui.add_markdown("")
             self.error = gui.add_markdown("", visible=False)
+        self._n_models = 1  # model choices on show
         self.results: list[viser.GuiFolderHandle] = []
         self.plots: dict[str, viser.GuiUplotHandle] = {}
         self._shown: dict[str, str] = {}
@@ -170,12 +171,17 @@ class LinePanel:
         set_value(self.rate, number_text(scene.feed.rate_per_s))
         set_value(self.mix, mix_text(scene))
         set_value(self.camera, number_text(scene.camera_at_m))
+        self._n_models = len(scene.robots)  # the scene's own models stand: none is copied
         self.show_robot_controls(len(scene.robots))
 
     def show_robot_controls(self, n: int) -> None:
-        """As many model choices as robots; the comparisons that make sense for n robots."""
+        """As many model choices as robots (a robot added takes the model of the one before it, which
+        works on this belt); the comparisons that make sense for n robots."""
         for k, m in enumerate(self.models):
+            if k >= self._n_models and k < n and k > 0:
+                set_value(m, self.models[k - 1].value)
             m.visible = k < n
+        self._n_models = n
         choices = comparison_choices(n, POLICIES)
         self.compare.options = choices
         if self.compare.value not in choices:

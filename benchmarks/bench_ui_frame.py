@@ -4,7 +4,7 @@ Run: .venv/bin/python benchmarks/bench_ui_frame.py [--frames 250] [--duration 60
 
 A real planner server (viser, 127.0.0.1) with one connected websocket client that drains what it is
 sent (a browser tab without the rendering); its page plays a line run of four robots (scenes/line-3.json
-laid out with scara4, scara4, gantry4, scara4 by app.layout, fed 6 cubes/s) with about 150 cubes on show.
+laid out with scara4, scara4, gantry4, scara4 by app.layout, fed 8 cubes/s) with about 150 cubes on show.
 Each frame is the page's `render(t)`: every arm's joints (ViserUrdf), every cube's pose, the KPI readout and the
 curves, as the playback loop calls it 25 times a second (app.ui.app.FRAME_S = 40 ms). Reported: median
 and p95 wall ms of a frame and its parts (cube poses; the 3D update; the readout and curves), and the
@@ -72,7 +72,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--frames", type=int, default=250, help="frames timed (10 s of playback at 25 fps)")
     ap.add_argument("--duration", type=float, default=30.0, help="s of feed in the line run")
-    ap.add_argument("--rate", type=float, default=6.0, help="cubes fed a second (6: about 150 on show)")
+    ap.add_argument("--rate", type=float, default=8.0, help="cubes fed a second (8: about 150 on show)")
     ap.add_argument("--json", default=None)
     args = ap.parse_args()
 

@@ -372,3 +372,24 @@ def test_a_layout_the_line_refuses_is_reported_not_raised():
     session.close()
     assert any("camera" in e for e in rec.errors()), rec.errors()
     assert session.line_outcome is None
+
+
+class CancellingLineRecorder(LineRecorder):
+    """Presses Cancel as soon as the line starts running."""
+
+    session: Session | None = None
+
+    def show_status(self, text, fraction):
+        self.calls.append(("show_status", (text, fraction)))
+        if text.startswith("running the line") and self.session is not None:
+            self.session.cancel()
+
+
+def test_cancel_stops_a_line_run_and_leaves_nothing_behind():
+    rec = CancellingLineRecorder()
+    session = Session(files=scene_files(), listener=rec)
+    rec.session = session
+    session.request_line(replace(LINE2, duration_s=600.0)).result(timeout=120)  # stopped long before its end
+    assert ("show_status", ("cancelled", None)) in rec.calls
+    assert session.line_outcome is None and not session.busy
+    session.close()

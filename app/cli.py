@@ -449,6 +449,62 @@ def _write_cell(folder: str, run, programs) -> int:
     return 0
 
 
+def cmd_sweep(args: argparse.Namespace) -> int:
+    """A sweep of line designs (app.sweep): every combination of the spec's grid and seed, on a pool or Ray."""
+    from tqdm import tqdm
+
+    from app import sweep
+
+    _check_outputs(**{"--json": args.json, "--csv": args.csv, "--plot": args.plot})
+    options = sweep.SweepOptions(
+        engine=args.engine, workers=args.workers, address=args.address, max_rows=args.max_rows
+    )
+    spec = sweep.load_spec(args.spec)
+    sweep.check_rows(spec, options.max_rows)
+    plot_kpi, plot_axis = args.plot_kpi, args.plot_axis or sweep.plot_axis_default(spec)
+    sweep.check_plot(spec, plot_kpi, plot_axis)
+    with tqdm(total=spec.n_rows, desc="sweep", unit="row", disable=None, leave=False) as bar:
+        try:
+            outcome = sweep.run_sweep(
+                spec, options, json_path=args.json, on_row=lambda n, _: bar.update(n - bar.n)
+            )
+        except sweep.SweepInterrupted as stop:
+            bar.close()
+            left = stop.outcome.not_done
+            shown = [", ".join(f"{k}={v}" for k, v in r["params"].items()) + f", seed {r['seed']}" for r in left]
+            more = f" ... and {len(shown) - 10} more" if len(shown) > 10 else ""
+            print(
+                f"sortcell: interrupted: {len(left)} rows not done: {'; '.join(shown[:10])}{more}", file=sys.stderr
+            )
+            if args.json:
+                print(
+                    f"wrote {args.json}: the {spec.n_rows - len(left)} rows done; rerun to finish", file=sys.stderr
+                )
+            return 130
+    results = outcome.results
+    runs = f"{spec.count} cubes" if spec.count is not None else f"{spec.duration_s:g} s of feed"
+    print(
+        f"sweep {args.spec}: {spec.n_rows} rows ({spec.n_combinations} combinations x {len(spec.seeds)} seeds, "
+        f"{runs} each); {outcome.kept} kept from {args.json}, {outcome.ran} run"
+        if outcome.kept
+        else f"sweep {args.spec}: {spec.n_rows} rows ({spec.n_combinations} combinations x {len(spec.seeds)} "
+        f"seeds, {runs} each), engine {args.engine}"
+    )
+    print(sweep.summary_table(results))
+    failed = sweep.failed_rows(results)
+    for line in failed:
+        print(f"failed: {line}")
+    if args.json:
+        print(f"wrote {args.json}")
+    if args.csv:
+        sweep.write_csv(args.csv, results)
+        print(f"wrote {args.csv}")
+    if args.plot:
+        sweep.plot_sweep(args.plot, results, kpi=plot_kpi, axis=plot_axis)
+        print(f"wrote {args.plot}")
+    return 1 if failed else 0
+
+
 def cmd_serve(args: argparse.Namespace) -> int:
     from app.ui import serve
 
@@ -588,6 +644,25 @@ def build_parser() -> argparse.ArgumentParser:
         help="run the first 1, 2, ... robots on the same stream: the value each added robot brings",
     )  # fmt: skip
     p.set_defaults(func=cmd_line)
+
+    p = sub.add_parser(
+        "sweep", help="a sweep of line designs: every combination of a grid and seed, on a process pool or Ray"
+    )
+    p.add_argument("--spec", required=True, help="the sweep (sortcell.sweep/1 JSON)")
+    p.add_argument("--engine", default="local", choices=("local", "ray"), help="a local process pool, or Ray")
+    p.add_argument(
+        "--address", default=None, help="Ray cluster to join (auto: the running one); none: a local Ray"
+    )
+    p.add_argument(
+        "--workers", type=int, default=None, help="processes (local) or CPUs (a local Ray); default: cores"
+    )
+    p.add_argument("--json", default=None, help="results (sortcell.sweep-results/1); an existing file is resumed")
+    p.add_argument("--csv", default=None, help="one line per row: params, seed, KPIs")
+    p.add_argument("--plot", default=None, help="a KPI against an axis as PNG, 95 %% intervals over the seeds")
+    p.add_argument("--plot-kpi", default="value_per_min", help="the KPI plotted (default value_per_min)")
+    p.add_argument("--plot-axis", default=None, help="the grid key along x (default: the first numeric one)")
+    p.add_argument("--max-rows", type=int, default=10_000, help="refuse a sweep of more rows (default 10000)")
+    p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser(
         "robots", help="every robot of robots/: class, reach, limits, standard cycle, picks per minute"

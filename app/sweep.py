@@ -123,12 +123,12 @@ def _resolve_scene(name: str, relative_to: Path | None) -> Path:
 
 
 def _check_axis(key: str, values: Sequence[Any], scene: Any, source: str) -> None:
-    from app.jsonio import shown
+    from app.jsonio import json_field, shown
     from app.motion import MOTIONS
     from app.planning import PLANNER_NAMES
     from app.policy import POLICIES
 
-    where = f"{source}: grid.{key}"
+    where = f"{source}: {json_field(('grid', key))}"
     known = {"planner": PLANNER_NAMES, "policy": POLICIES, "motion": MOTIONS}
     if key in known:
         allowed: tuple[Any, ...] = known[key] + ((None,) if key != "planner" else ())

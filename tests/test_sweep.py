@@ -1,0 +1,267 @@
+"""`sortcell sweep`: the same rows on a process pool and on Ray, equal to direct line runs; resume, refusals."""
+
+import copy
+import json
+import math
+import os
+
+import jsonschema
+import pytest
+
+import app.sweep as sweep_mod
+from app.cli import main
+from app.line import run_line
+from app.line_report import line_report
+from app.paths import REPO_ROOT, SCENES_DIR
+from app.scene import scene_from_dict
+from app.sweep import SweepOptions, SweepSpec, check_rows, run_sweep, spec_from_dict, write_csv
+
+LINE = json.loads((SCENES_DIR / "line.json").read_text())
+RESULTS_SCHEMA = json.loads((REPO_ROOT / "app" / "schemas" / "sweep-results.schema.json").read_text())
+SPEC = {
+    "format": "sortcell.sweep/1",
+    "scene": "scenes/line.json",
+    "count": 6,
+    "seeds": [1, 2],
+    "grid": {"planner": ["greedy"], "conveyor.speed": [0.03, 0.05], "feed.rate_per_s": [0.5, 1.0]},
+}
+T95_DF1 = 12.706204736174707  # Student's t, two-sided 95 %, one degree of freedom (tables)
+PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+
+
+def _spec(data=None) -> SweepSpec:
+    return spec_from_dict(copy.deepcopy(data or SPEC), source="spec.json", relative_to=REPO_ROOT)
+
+
+def _write(tmp_path, data, name="spec.json"):
+    path = tmp_path / name
+    path.write_text(json.dumps(data))
+    return str(path)
+
+
+@pytest.fixture(scope="module")
+def local():
+    """The small spec's results on a local pool of two workers."""
+    return run_sweep(_spec(), SweepOptions(engine="local", workers=2)).results
+
+
+@pytest.fixture(scope="module")
+def ray_cluster():
+    """One local Ray of 2 CPUs for the module (Ray starts slowly), shut down after."""
+    try:
+        import ray
+    except ImportError:
+        if os.environ.get("SORTCELL_REQUIRE_RAY") == "1":
+            pytest.fail("Ray is required here (SORTCELL_REQUIRE_RAY=1): pip install -e '.[ray]'")
+        pytest.skip("Ray is not installed (pip install -e '.[ray]')")
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    yield ray
+    ray.shutdown()
+
+
+def test_rows_come_in_grid_order_then_seed_and_the_results_validate(local):
+    keys = [(r["params"]["conveyor.speed"], r["params"]["feed.rate_per_s"], r["seed"]) for r in local["rows"]]
+    assert keys == [
+        (0.03, 0.5, 1), (0.03, 0.5, 2), (0.03, 1.0, 1), (0.03, 1.0, 2),
+        (0.05, 0.5, 1), (0.05, 0.5, 2), (0.05, 1.0, 1), (0.05, 1.0, 2),
+    ]  # fmt: skip
+    assert all("kpi" in r and r["kpi"]["fed"] == 6 for r in local["rows"])
+    assert list(jsonschema.Draft202012Validator(RESULTS_SCHEMA).iter_errors(local)) == []
+    assert local["format"] == "sortcell.sweep-results/1" and local["spec"] == SPEC
+
+
+def test_ray_gives_the_same_rows_as_the_local_pool(local, ray_cluster):
+    on_ray = run_sweep(_spec(), SweepOptions(engine="ray", workers=2)).results
+    assert ray_cluster.is_initialized()  # the sweep joined the fixture's Ray and left it running
+    assert on_ray["rows"] == local["rows"]
+    assert on_ray == local
+
+
+def test_a_row_is_the_kpi_of_the_line_run_with_its_params_and_seed(local):
+    data = copy.deepcopy(LINE)
+    data["conveyor"]["speed"] = 0.05
+    data["feed"]["rate_per_s"] = 1.0
+    run = run_line(scene_from_dict(data, source="by hand"), planner="greedy", seed=2, count=6)
+    row = local["rows"][7]
+    assert (row["params"], row["seed"]) == (
+        {"planner": "greedy", "conveyor.speed": 0.05, "feed.rate_per_s": 1.0},
+        2,
+    )
+    assert row["kpi"] == line_report(run, scene="by hand")["kpi"]
+
+
+def test_a_row_is_what_sortcell_line_reports_for_the_same_scene_and_seed(local, tmp_path, capsys):
+    data = copy.deepcopy(LINE)
+    data["feed"]["rate_per_s"] = 0.5
+    scene = _write(tmp_path, data, "scene.json")
+    out = tmp_path / "r.json"
+    assert (
+        main(["line", "--scene", scene, "--count", "6", "--seed", "1", "--planner", "greedy", "--json", str(out)])
+        == 0
+    )
+    assert local["rows"][0]["kpi"] == json.loads(out.read_text())["kpi"]
+
+
+def test_the_summary_is_the_mean_and_t_interval_of_each_combinations_rows(local):
+    assert [s["params"] for s in local["summary"]] == [
+        {"planner": "greedy", "conveyor.speed": v, "feed.rate_per_s": r} for v in (0.03, 0.05) for r in (0.5, 1.0)
+    ]
+    for n, s in enumerate(local["summary"]):
+        a, b = local["rows"][2 * n]["kpi"], local["rows"][2 * n + 1]["kpi"]
+        assert (s["n"], s["failed"]) == (2, 0)
+        for name in ("value", "recovery", "value_per_min", "sorted"):
+            # two values: mean (a + b) / 2, sd |a - b| / sqrt(2), half-width t * sd / sqrt(2) = t |a - b| / 2
+            assert s["kpi"][name]["mean"] == pytest.approx((a[name] + b[name]) / 2, rel=1e-12)
+            assert s["kpi"][name]["ci95"] == pytest.approx(T95_DF1 * abs(a[name] - b[name]) / 2, rel=1e-9)
+    assert any(s["kpi"]["value"]["ci95"] > 0 for s in local["summary"])  # the seeds do differ somewhere
+
+
+def test_resume_keeps_finished_rows_and_runs_only_the_missing_and_failed_ones(local, tmp_path, monkeypatch):
+    old = copy.deepcopy(local)
+    old["rows"][0]["kpi"]["value"] = 999.0  # a kept row is not rerun: the tampered value survives
+    del old["rows"][3]  # missing: runs
+    old["rows"][4] = {
+        "params": old["rows"][4]["params"],
+        "seed": old["rows"][4]["seed"],
+        "error": "boom",
+    }  # reruns
+    path = tmp_path / "results.json"
+    path.write_text(json.dumps(old))
+    ran, real = [], sweep_mod.run_row
+
+    def counted(task):
+        ran.append((task["params"]["conveyor.speed"], task["params"]["feed.rate_per_s"], task["seed"]))
+        return real(task)
+
+    monkeypatch.setattr(sweep_mod, "run_row", counted)
+    outcome = run_sweep(_spec(), SweepOptions(workers=1), json_path=path)
+    assert sorted(ran) == [(0.03, 1.0, 2), (0.05, 0.5, 2)]  # rows 3 and 5 of the full sweep
+    assert (outcome.kept, outcome.ran) == (6, 2)
+    written = json.loads(path.read_text())
+    assert written == outcome.results
+    assert written["rows"][0]["kpi"]["value"] == 999.0
+    assert written["rows"][1:] == local["rows"][1:]
+
+
+def test_resume_refuses_a_results_file_of_another_spec(local, tmp_path, capsys):
+    path = tmp_path / "results.json"
+    path.write_text(json.dumps(local))
+    other = copy.deepcopy(SPEC) | {"seeds": [1, 3]}
+    code = main(["sweep", "--spec", _write(tmp_path, other), "--json", str(path), "--workers", "1"])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and "another spec" in err
+    assert json.loads(path.read_text()) == local  # left as it was
+
+
+def test_ctrl_c_leaves_the_rows_done_in_the_file_and_names_the_rest(local, tmp_path, monkeypatch, capsys):
+    canned = iter(local["rows"][:2])
+
+    def interrupted(task):
+        row = next(canned, None)
+        if row is None:
+            raise KeyboardInterrupt
+        return copy.deepcopy(row)
+
+    monkeypatch.setattr(sweep_mod, "run_row", interrupted)
+    path = tmp_path / "results.json"
+    code = main(["sweep", "--spec", _write(tmp_path, SPEC), "--json", str(path), "--workers", "1"])
+    err = capsys.readouterr().err
+    assert code == 130
+    assert json.loads(path.read_text())["rows"] == local["rows"][:2]
+    assert "6 rows not done" in err and "conveyor.speed=0.05, feed.rate_per_s=1.0, seed 2" in err
+
+
+def test_a_bad_combination_is_an_error_row_and_the_others_finish(tmp_path, capsys):
+    spec = {"format": "sortcell.sweep/1", "scene": "scenes/line.json", "count": 4, "seeds": [3],
+            "grid": {"planner": ["greedy"], "feed.mix.metal": [0.2, 0.5]}}  # fmt: skip
+    out = tmp_path / "r.json"
+    code = main(["sweep", "--spec", _write(tmp_path, spec), "--json", str(out), "--workers", "1"])
+    stdout = capsys.readouterr().out
+    rows = json.loads(out.read_text())["rows"]
+    assert code == 1
+    assert "kpi" in rows[0] and rows[0]["kpi"]["fed"] == 4
+    assert "feed.mix: the shares sum to 1.3, not 1" in rows[1]["error"]
+    assert "failed: planner=greedy, feed.mix.metal=0.5, seed 3:" in stdout
+    summary = json.loads(out.read_text())["summary"]
+    assert [(s["n"], s["failed"]) for s in summary] == [(1, 0), (0, 1)]
+    assert summary[0]["kpi"]["value"]["ci95"] is None  # one seed: no interval
+    assert summary[1]["kpi"] == {}
+
+
+def test_robots_as_an_axis_runs_the_first_n_robots_or_the_ids_given():
+    spec = {"format": "sortcell.sweep/1", "scene": "scenes/line-2.json", "count": 3, "seeds": [1],
+            "grid": {"planner": ["greedy"], "robots": [1, ["r2"]]}}  # fmt: skip
+    rows = run_sweep(_spec(spec), SweepOptions(workers=1)).results["rows"]
+    assert len(rows) == 2 and all("kpi" in r for r in rows)
+    data = json.loads((SCENES_DIR / "line-2.json").read_text())
+    for row, ids in zip(rows, (["r1"], ["r2"]), strict=True):
+        scene = scene_from_dict(data, source="by hand").with_robots(ids)
+        run = run_line(scene, planner="greedy", seed=1, count=3)
+        assert row["kpi"] == line_report(run, scene="by hand")["kpi"]
+
+
+@pytest.mark.parametrize(
+    ("change", "words"),
+    [
+        ({"grid": {"conveyor.sped": [0.03]}}, 'grid["conveyor.sped"]: unknown key'),
+        ({"grid": {}}, "grid: must have at least 1 entries, got 0"),
+        ({"grid": {"conveyor.speed": []}}, 'grid["conveyor.speed"]: must hold at least 1 items, got 0'),
+        ({"grid": {"conveyor.speed": [0.03, "fast"]}}, 'grid["conveyor.speed"]: "fast" is not a number'),
+        ({"grid": {"planner": ["greedy", "fastest"]}}, 'grid.planner: unknown planner "fastest"'),
+        ({"grid": {"robots": [2]}}, "grid.robots: 2 robots: the scene has 1"),
+        ({"seeds": []}, "seeds: must hold at least 1 items, got 0"),
+        ({"seeds": [1, 1.5]}, "seeds[1]: must be a whole number, got 1.5"),
+        ({"duration": 60}, "give exactly one of count"),
+        ({"colour": "red"}, "colour"),
+        ({"scene": "scenes/nowhere.json"}, "cannot read"),
+    ],
+)
+def test_a_bad_spec_is_refused_in_one_line_before_any_row_runs(tmp_path, capsys, monkeypatch, change, words):
+    monkeypatch.setattr(sweep_mod, "run_row", lambda task: pytest.fail("a row ran"))
+    out = tmp_path / "r.json"
+    code = main(["sweep", "--spec", _write(tmp_path, SPEC | change), "--json", str(out)])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and err.startswith("sortcell: error: ")
+    assert words in err, err
+    assert not out.exists()
+
+
+def test_a_spec_of_too_many_rows_is_refused_saying_the_count_and_how_to_raise_the_cap(tmp_path, capsys):
+    many = SPEC | {"seeds": list(range(100)), "grid": {"conveyor.speed": [0.01 + i / 1000 for i in range(101)]}}
+    code = main(["sweep", "--spec", _write(tmp_path, many)])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1
+    assert (
+        "10,100 rows (101 combinations x 100 seeds)" in err
+        and "cap of 10,000" in err
+        and "--max-rows 10100" in err
+    )
+    spec = _spec()  # 8 rows: a cap of 8 is just inside, 7 just past
+    check_rows(spec, 8)
+    with pytest.raises(sweep_mod.SweepError, match="8 rows"):
+        check_rows(spec, 7)
+
+
+def test_engine_ray_without_ray_says_how_to_install_it(tmp_path, capsys, monkeypatch):
+    monkeypatch.setitem(__import__("sys").modules, "ray", None)  # import ray raises ImportError
+    code = main(["sweep", "--spec", _write(tmp_path, SPEC), "--engine", "ray"])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and "pip install -e '.[ray]'" in err
+
+
+def test_csv_has_one_line_per_row_and_the_plot_is_a_png(local, tmp_path):
+    path = tmp_path / "r.csv"
+    write_csv(path, local)
+    lines = path.read_text().splitlines()
+    head = lines[0].split(",")
+    assert head[:4] == ["planner", "conveyor.speed", "feed.rate_per_s", "seed"] and head[-1] == "error"
+    assert len(lines) == 1 + 8
+    first = dict(zip(head, lines[1].split(","), strict=True))
+    assert (first["conveyor.speed"], first["seed"]) == ("0.03", "1")
+    assert float(first["value"]) == local["rows"][0]["kpi"]["value"]
+    assert float(first["per_material.metal.sorted"]) == local["rows"][0]["kpi"]["per_material"]["metal"]["sorted"]
+    png = tmp_path / "p.png"
+    sweep_mod.plot_sweep(png, local, kpi="value_per_min", axis=sweep_mod.plot_axis_default(_spec()))
+    assert png.read_bytes()[:8] == PNG_MAGIC
+    assert sweep_mod.plot_axis_default(_spec()) == "conveyor.speed"  # the first numeric key, not planner
+    assert not math.isnan(local["summary"][0]["kpi"]["value_per_min"]["mean"])

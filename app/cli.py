@@ -540,6 +540,7 @@ def build_parser() -> argparse.ArgumentParser:
     from app.motion import MOTIONS
     from app.planning import DEFAULT_PLANNER, PLANNER_NAMES
     from app.policy import POLICIES
+    from app.sweep import DEFAULT_PLOT_KPI, ENGINES, MAX_ROWS
 
     parser = _Parser(
         prog="sortcell", description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter
@@ -649,7 +650,7 @@ def build_parser() -> argparse.ArgumentParser:
         "sweep", help="a sweep of line designs: every combination of a grid and seed, on a process pool or Ray"
     )
     p.add_argument("--spec", required=True, help="the sweep (sortcell.sweep/1 JSON)")
-    p.add_argument("--engine", default="local", choices=("local", "ray"), help="a local process pool, or Ray")
+    p.add_argument("--engine", default="local", choices=ENGINES, help="a local process pool, or Ray")
     p.add_argument(
         "--address", default=None, help="Ray cluster to join (auto: the running one); none: a local Ray"
     )
@@ -659,9 +660,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--json", default=None, help="results (sortcell.sweep-results/1); an existing file is resumed")
     p.add_argument("--csv", default=None, help="one line per row: params, seed, KPIs")
     p.add_argument("--plot", default=None, help="a KPI against an axis as PNG, 95 %% intervals over the seeds")
-    p.add_argument("--plot-kpi", default="value_per_min", help="the KPI plotted (default value_per_min)")
+    p.add_argument("--plot-kpi", default=DEFAULT_PLOT_KPI, help=f"the KPI plotted (default {DEFAULT_PLOT_KPI})")
     p.add_argument("--plot-axis", default=None, help="the grid key along x (default: the first numeric one)")
-    p.add_argument("--max-rows", type=int, default=10_000, help="refuse a sweep of more rows (default 10000)")
+    p.add_argument(
+        "--max-rows", type=int, default=MAX_ROWS, help=f"refuse a sweep of more rows (default {MAX_ROWS})"
+    )
     p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser(

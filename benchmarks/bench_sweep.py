@@ -6,12 +6,16 @@ One spec for every engine (scenes/line.json, 2 belt speeds x 2 feed rates x `--s
 cubes per run), measured side by side in one process; every engine's rows must equal the first's. One
 worker runs the rows in this process (no pool); two workers are a process pool; Ray is started once
 (its start-up time is reported apart) and each repeat's sweep joins it. With --repeat N the table gives
-the median of N. The machine is shared, so figures are indicative, not tests.
+the median of N, and the CPU time per row (this process and its pool's workers; Ray's workers are not
+its children, so n/a) with the load average: on a shared machine the CPU per row says what the rows
+cost, the wall time what the other users left of the cores. Figures are indicative, not tests.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
+import resource
 import statistics
 import time
 
@@ -48,28 +52,39 @@ def main() -> None:
     except ImportError:
         print("ray is not installed (pip install -e '.[ray]'): its row is left out")
     walls: dict[str, list[float]] = {name: [] for name, _ in engines}
+    cpus: dict[str, list[float]] = {name: [] for name, _ in engines}
     reference = None
+    load0 = os.getloadavg()[0]
     for _ in range(args.repeat):
         for name, options in engines:
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), _cpu_s()
             rows = run_sweep(spec, options).results["rows"]
             walls[name].append(time.perf_counter() - t0)
+            cpus[name].append(_cpu_s() - c0)
             reference = reference or rows
             assert rows == reference, f"{name}: rows differ from the first engine's"
     if ray_start is not None:
         ray.shutdown()
     n = spec.n_rows
-    head = ["engine", "rows", "wall s (median)", "rows/s", "speed-up"]
+    head = ["engine", "rows", "wall s (median)", "rows/s", "speed-up", "CPU s/row"]
     base = n / statistics.median(walls[engines[0][0]])
     body = []
     for name, _ in engines:
         wall = statistics.median(walls[name])
-        body.append([name, str(n), f"{wall:.2f}", f"{n / wall:.2f}", f"{n / wall / base:.2f}x"])
+        cpu = "n/a" if name.startswith("ray") else f"{statistics.median(cpus[name]) / n:.2f}"
+        body.append([name, str(n), f"{wall:.2f}", f"{n / wall:.2f}", f"{n / wall / base:.2f}x", cpu])
     print(f"sweep of {n} rows ({spec.n_combinations} combinations x {len(spec.seeds)} seeds, {args.count} cubes, "
-          f"planner {args.planner}), median of {args.repeat}")  # fmt: skip
-    print("\n".join(columns(head, body, "lrrrr")))
+          f"planner {args.planner}), median of {args.repeat}; load average {load0:.1f} to "
+          f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")  # fmt: skip
+    print("\n".join(columns(head, body, "lrrrrr")))
     if ray_start is not None:
         print(f"ray start-up (once, not in its row): {ray_start:.2f} s")
+
+
+def _cpu_s() -> float:
+    """CPU s of this process and of its children that have ended (the pool's workers, once shut down)."""
+    children = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return time.process_time() + children.ru_utime + children.ru_stime
 
 
 if __name__ == "__main__":

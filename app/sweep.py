@@ -348,6 +348,8 @@ def _run_pool(
 ) -> Generator[tuple[int, dict[str, Any]], None, None]:
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
+    import app.line_report  # noqa: F401  (forked workers inherit the line's imports instead of each paying)
+
     pool = ProcessPoolExecutor(max_workers=min(workers, len(todo)))
     try:
         pending = {pool.submit(run_row, task): i for i, task in enumerate(todo)}

@@ -371,12 +371,24 @@ def _run_ray(
 ) -> Generator[tuple[int, dict[str, Any]], None, None]:
     ray = require_ray()
     started = not ray.is_initialized()
-    if started and options.address is not None:
-        ray.init(address=options.address, log_to_driver=False, logging_level=logging.WARNING)
-    elif started:
-        ray.init(
-            num_cpus=options.workers, include_dashboard=False, log_to_driver=False, logging_level=logging.WARNING
+    try:
+        if started and options.address is not None:
+            ray.init(address=options.address, log_to_driver=False, logging_level=logging.WARNING)
+        elif started:
+            ray.init(
+                num_cpus=options.workers,
+                include_dashboard=False,
+                log_to_driver=False,
+                logging_level=logging.WARNING,
+            )
+    except (ConnectionError, RuntimeError, ValueError) as exc:  # no cluster there, or Ray could not start
+        what = (
+            f"--address {options.address}: cannot join Ray"
+            if options.address
+            else "--engine ray: cannot start Ray"
         )
+        reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise SweepError(f"{what}: {reason}") from None
     remote = ray.remote(run_row)
     pending = {remote.remote(task): i for i, task in enumerate(todo)}
     try:

@@ -265,3 +265,13 @@ def test_csv_has_one_line_per_row_and_the_plot_is_a_png(local, tmp_path):
     assert png.read_bytes()[:8] == PNG_MAGIC
     assert sweep_mod.plot_axis_default(_spec()) == "conveyor.speed"  # the first numeric key, not planner
     assert not math.isnan(local["summary"][0]["kpi"]["value_per_min"]["mean"])
+
+
+def test_a_ray_that_cannot_be_joined_is_one_line_not_a_traceback(tmp_path, capsys, monkeypatch):
+    ray = pytest.importorskip("ray") if os.environ.get("SORTCELL_REQUIRE_RAY") != "1" else __import__("ray")
+    # no cluster runs for this process to join (or, if the module's Ray runs, ray.init refuses a second one)
+    monkeypatch.setattr(ray, "is_initialized", lambda: False)
+    monkeypatch.delenv("RAY_ADDRESS", raising=False)
+    code = main(["sweep", "--spec", _write(tmp_path, SPEC), "--engine", "ray", "--address", "auto"])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1 and "--address auto: cannot join Ray: " in err

@@ -482,14 +482,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                 )
             return 130
     results = outcome.results
-    runs = f"{spec.count} cubes" if spec.count is not None else f"{spec.duration_s:g} s of feed"
-    print(
-        f"sweep {args.spec}: {spec.n_rows} rows ({spec.n_combinations} combinations x {len(spec.seeds)} seeds, "
-        f"{runs} each); {outcome.kept} kept from {args.json}, {outcome.ran} run"
-        if outcome.kept
-        else f"sweep {args.spec}: {spec.n_rows} rows ({spec.n_combinations} combinations x {len(spec.seeds)} "
-        f"seeds, {runs} each), engine {args.engine}"
-    )
+    kept = f"; {outcome.kept} kept from {args.json}, {outcome.ran} run" if outcome.kept else ""
+    print(f"sweep {args.spec}: {sweep.describe(spec)}, engine {args.engine}{kept}")
     print(sweep.summary_table(results))
     failed = sweep.failed_rows(results)
     for line in failed:

@@ -211,12 +211,26 @@ def _kind(x: Any) -> str:
     return {str: "a string", bool: "true or false", list: "an array", dict: "an object"}.get(type(x), "null")
 
 
+def _n(n: int, what: str) -> str:
+    return f"{n:,} {what}" + ("" if n == 1 else "s")
+
+
+def describe(spec: SweepSpec) -> str:
+    """'8 rows (4 combinations x 2 seeds, 6 cubes each)'."""
+    runs = _n(spec.count, "cube") if spec.count is not None else f"{spec.duration_s:g} s of feed"
+    return (
+        f"{_n(spec.n_rows, 'row')} ({_n(spec.n_combinations, 'combination')} x {_n(len(spec.seeds), 'seed')}, "
+        f"{runs} each)"
+    )
+
+
 def check_rows(spec: SweepSpec, max_rows: int = MAX_ROWS) -> None:
     """Refuse, before anything runs, a spec of more rows than `max_rows` (saying how to raise it)."""
     if spec.n_rows > max_rows:
         raise SweepError(
-            f"{spec.source}: {spec.n_rows:,} rows ({spec.n_combinations:,} combinations x {len(spec.seeds)} "
-            f"seeds) is more than the cap of {max_rows:,}; raise it with --max-rows {spec.n_rows}"
+            f"{spec.source}: {_n(spec.n_rows, 'row')} ({_n(spec.n_combinations, 'combination')} x "
+            f"{_n(len(spec.seeds), 'seed')}) is more than the cap of {max_rows:,}; "
+            f"raise it with --max-rows {spec.n_rows}"
         )
 
 

@@ -7,8 +7,9 @@ cubes per run), measured side by side in one process; every engine's rows must e
 worker runs the rows in this process (no pool); two workers are a process pool; Ray is started once
 (its start-up time is reported apart) and each repeat's sweep joins it. With --repeat N the table gives
 the median of N, and the CPU time per row (this process and its pool's workers; Ray's workers are not
-its children, so n/a) with the load average: on a shared machine the CPU per row says what the rows
-cost, the wall time what the other users left of the cores. Figures are indicative, not tests.
+its children, so n/a), with the load average and the CPU that two busy processes get just after: on a
+shared machine the CPU per row says what the rows cost, the wall time what the other users left of the
+cores. Figures are indicative, not tests.
 """
 
 from __future__ import annotations
@@ -79,6 +80,23 @@ def main() -> None:
     print("\n".join(columns(head, body, "lrrrrr")))
     if ray_start is not None:
         print(f"ray start-up (once, not in its row): {ray_start:.2f} s")
+    print(f"two busy processes got {free_cores():.2f} cores' worth of CPU just after (2.00: both cores free)")
+
+
+def _spin(wall_s: float) -> float:
+    """Busy-loop for `wall_s` of wall time; return the CPU s this process got meanwhile."""
+    t0, c0 = time.perf_counter(), time.process_time()
+    while time.perf_counter() - t0 < wall_s:
+        pass
+    return time.process_time() - c0
+
+
+def free_cores(wall_s: float = 2.0) -> float:
+    """Cores' worth of CPU two busy processes get at once: what a 2-worker pool can hope for right now."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(max_workers=2) as pool:
+        return sum(pool.map(_spin, [wall_s, wall_s])) / wall_s
 
 
 def _cpu_s() -> float:

@@ -1,12 +1,15 @@
-"""A several-robot run as the files of its folder: one program per robot and the cell manifest, checked first.
+"""A line run as the files of its folder: one program per robot and the cell manifest, checked first.
 
-The command line writes these files to a folder and the browser zips them; both refuse programs that fail
-the independent cross-check (claims, collisions, totals) of app.verify_cell, so no bad cell leaves either.
+The command line writes these files to a folder and the browser offers them as one zip; both refuse
+programs that fail the independent cross-check (claims, collisions, totals) of app.verify_cell, so no
+bad cell leaves either.
 """
 
 from __future__ import annotations
 
+import io
 import json
+import zipfile
 
 from app.collision import CLEARANCE_M
 from app.errors import SortCellError
@@ -41,3 +44,13 @@ def cell_folder_texts(run: LineRun, programs: dict[str, Program]) -> dict[str, s
     texts = {files[rid]: dumps_program(p.to_dict()) + "\n" for rid, p in programs.items()}
     texts[MANIFEST_FILE] = json.dumps(manifest, indent=2) + "\n"
     return texts
+
+
+def cell_folder_zip(run: LineRun, programs: dict[str, Program]) -> bytes:
+    """The folder's files as one zip (the manifest last, as the folder is written), after the cross-check."""
+    texts = cell_folder_texts(run, programs)
+    buf = io.BytesIO()
+    with zipfile.ZipFile(buf, "w", compression=zipfile.ZIP_DEFLATED) as z:
+        for name in sorted(texts, key=lambda n: n == MANIFEST_FILE):
+            z.writestr(name, texts[name])
+    return buf.getvalue()

@@ -461,6 +461,13 @@ def _check_reach(scene: Scene, settings: ProblemSettings, drop_size: float) -> l
     return stretches
 
 
+def check_layout(scene: Scene, settings: ProblemSettings | None = None) -> None:
+    """Refuse, as run_line would before its first cube, a layout the line cannot run (SceneError): a robot
+    of several that reaches no belt, bodies that overlap at rest, an arm through another's bin, a camera
+    downstream of every reach. For a caller that shows a layout before running it."""
+    _check_reach(scene, settings or ProblemSettings(), scene.max_cube_size)
+
+
 def _check_bodies(scene: Scene, reached: list[tuple[Problem, np.ndarray]]) -> None:
     """Refuse two robots whose bodies overlap at rest (home), and a bin one robot's arm passes through
     on its way (the poses of its probe picks: both MoveJs of picks across the belt, from every source)."""
@@ -622,6 +629,7 @@ __all__ = [
     "LineRun",
     "RobotRun",
     "cell_manifest",
+    "check_layout",
     "hindsight_value",
     "line_program",
     "line_programs",

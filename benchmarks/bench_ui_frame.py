@@ -7,8 +7,9 @@ sent (a browser tab without the rendering); its page plays a line run of four ro
 laid out with scara4, scara4, gantry4, scara4 by app.layout, fed 8 cubes/s) with about 150 cubes on show.
 Each frame is the page's `render(t)`: every arm's joints (ViserUrdf), every cube's pose, the KPI readout and the
 curves, as the playback loop calls it 25 times a second (app.ui.app.FRAME_S = 40 ms). Reported: median
-and p95 wall ms of a frame and its parts (cube poses; the 3D update; the readout and curves), and the
-share of the 40 ms budget the median takes. Not a test: the machine is shared.
+and p95 wall ms of a frame and of its 3D update alone (alternate frames, each at a new time), the cube
+poses, the readout and curves as the difference of the medians, and the share of the 40 ms budget.
+Not a test: the machine is shared.
 """
 
 from __future__ import annotations
@@ -93,7 +94,7 @@ def main() -> None:
     )
     t0 = time.perf_counter()
     cell = load_line_cell(settings, scene_files())
-    outcome = run_line_outcome(cell, lambda _text, _fraction: None)
+    outcome = run_line_outcome(cell, lambda _text, _fraction: None, scene_files())
     print(f"line run: {len(outcome.main.run.cubes)} cubes fed, built in {time.perf_counter() - t0:.1f} s")
 
     planner = start(port=0)
@@ -115,20 +116,22 @@ def main() -> None:
         shown = [int(pb.cube_poses(float(t)).visible.sum()) for t in ts]
         t_start = float(ts[int(np.argmax(shown))]) - args.frames * FRAME_S / 2
         t_start = max(0.0, t_start)
-        frame, poses, view, board, on_show = [], [], [], [], []
+        # Frames alternate: odd ones time the whole render(t) as the loop runs it, even ones the 3D update
+        # alone, each at a time not shown before (viser skips a property set to the value it holds, so
+        # timing two calls at one t would leave the second's sending out). Cube poses are pure numpy.
+        frame, poses, view, on_show = [], [], [], []
         for k in range(args.frames):
             t = t_start + k * FRAME_S
             a = time.perf_counter()
-            p = pb.cube_poses(t)
+            p = pb.cube_poses(t + 1e-3)
             b = time.perf_counter()
-            page.view.show(pb, t)
-            c = time.perf_counter()
-            page.render(t)  # the whole frame as the loop runs it (poses and view again, then the panel)
-            d = time.perf_counter()
+            if k % 2:
+                page.render(t)
+                frame.append(1e3 * (time.perf_counter() - b))
+            else:
+                page.view.show(pb, t)
+                view.append(1e3 * (time.perf_counter() - b))
             poses.append(1e3 * (b - a))
-            view.append(1e3 * (c - b))
-            frame.append(1e3 * (d - c))
-            board.append(max(0.0, 1e3 * (d - c) - 1e3 * (c - a)))
             on_show.append(int(p.visible.sum()))
             time.sleep(max(0.0, FRAME_S - (time.perf_counter() - a)))  # at the loop's pace, as a tab sees it
         sent_mb = tab.received / 1e6
@@ -141,7 +144,7 @@ def main() -> None:
         "frame": stats(frame),
         "cube_poses": stats(poses),
         "view_update": stats(view),
-        "readout_and_curves": stats(board),
+        "readout_and_curves_median_ms": float(np.median(frame) - np.median(view)),
         "budget_ms": 1e3 * FRAME_S,
         "sent_mb": sent_mb,
     }
@@ -150,8 +153,9 @@ def main() -> None:
         f"{args.frames} frames, {len(MODELS)} robots, cubes on show {min(on_show)}-{max(on_show)} "
         f"(median {np.median(on_show):.0f})"
     )
-    for key in ("frame", "cube_poses", "view_update", "readout_and_curves"):
+    for key in ("frame", "cube_poses", "view_update"):
         print(f"  {key:20s} median {out[key]['median_ms']:6.2f} ms  p95 {out[key]['p95_ms']:6.2f} ms")
+    print(f"  readout and curves   median {out['readout_and_curves_median_ms']:6.2f} ms (frame - 3D update)")
     print(
         f"  a frame's median is {100 * out['median_share_of_budget']:.0f} % of the {out['budget_ms']:.0f} ms "
         f"budget; {sent_mb:.1f} MB sent to the tab"

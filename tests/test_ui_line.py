@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from app.line_curves import on_clock, series_csv
 from app.line_report import report_schema_error
 from app.motion import MOTIONS
 from app.paths import REPO_ROOT
@@ -37,7 +38,6 @@ from app.ui.line_work import (
     load_line_cell,
     report_json_bytes,
     run_line_outcome,
-    series_csv_bytes,
 )
 from app.ui.playback import BELT, CARRIED, IN_BIN, UPSTREAM
 from app.ui.session import LINE, Session
@@ -89,7 +89,7 @@ def parse(**changes: object) -> LineSettings:
 
 @pytest.fixture(scope="module")
 def outcome() -> LineOutcome:
-    return run_line_outcome(load_line_cell(LINE2, scene_files()), lambda _text, _fraction: None)
+    return run_line_outcome(load_line_cell(LINE2, scene_files()), lambda _text, _fraction: None, scene_files())
 
 
 # ------------------------------------------------------------------------------------------ controls
@@ -160,12 +160,33 @@ def test_the_compared_run_is_the_same_stream_under_the_other_policy(outcome: Lin
     assert fed == [(c["id"], c["material"], c["t_arrive"]) for c in other["cubes"]]
 
 
-def test_a_comparison_with_fewer_robots_runs_the_first_robots_on_the_same_stream():
+@pytest.fixture(scope="module")
+def fewer() -> LineOutcome:
+    """Two robots against the first one alone, on 5 s of the same stream."""
     settings = replace(LINE2, compare="robots: 1", duration_s=5.0)
-    result = run_line_outcome(load_line_cell(settings, scene_files()), lambda _t, _f: None)
+    return run_line_outcome(load_line_cell(settings, scene_files()), lambda _t, _f: None, scene_files())
+
+
+def test_a_comparison_with_fewer_robots_runs_the_first_robots_on_the_same_stream(fewer: LineOutcome):
+    assert fewer.other is not None
+    assert [r["id"] for r in fewer.other.report["robots"]] == ["r1"]
+    assert [c["id"] for c in fewer.other.report["cubes"]] == [c["id"] for c in fewer.main.report["cubes"]]
+
+
+def test_a_comparison_with_another_layout_runs_its_robots_on_the_same_belt_and_stream():
+    settings = replace(LINE2, compare="layout: line-3.json", duration_s=3.0)
+    result = run_line_outcome(load_line_cell(settings, scene_files()), lambda _t, _f: None, scene_files())
     assert result.other is not None
-    assert [r["id"] for r in result.other.report["robots"]] == ["r1"]
-    assert [c["id"] for c in result.other.report["cubes"]] == [c["id"] for c in result.main.report["cubes"]]
+    assert [(r["id"], r["model"]) for r in result.other.report["robots"]] == [
+        ("r1", "scara4"),
+        ("r2", "scara4"),
+        ("r3", "gantry4"),
+    ]
+    fed = [(c["id"], c["material"], c["t_arrive"]) for c in result.main.report["cubes"]]
+    assert fed == [(c["id"], c["material"], c["t_arrive"]) for c in result.other.report["cubes"]]
+    assert parse(compare="layout: line-3.json").compare == "layout: line-3.json"
+    with pytest.raises(InputError, match="Compare with must be one of"):
+        parse(compare="layout: line-2.json")  # the line itself is no other layout
 
 
 def test_a_line_run_reports_progress_and_a_cancel_stops_it():
@@ -181,7 +202,7 @@ def test_a_line_run_reports_progress_and_a_cancel_stops_it():
             raise Stop()
 
     with pytest.raises(Stop):
-        run_line_outcome(cell, status)
+        run_line_outcome(cell, status, scene_files())
     assert seen == sorted(seen) and all(0.0 <= f <= 1.0 for f in seen)
 
 
@@ -281,11 +302,18 @@ def test_the_readout_shows_picks_per_minute_per_robot_at_the_playback_time(outco
         assert f"| {rid} (scara4) | {n} |" in md
     assert "picks/min" in md and "compared: independent (r1+r2)" in md
     assert "| at t = 10.0 s |" in md
+    for rid in ("r1", "r2"):  # picks/min over (0, 10 s]: the minute is not full yet
+        mine = [c for c in cubes if c["robot"] == rid and c["t_release"] is not None and c["t_release"] <= t]
+        value = sum(c["value"] for c in mine)
+        line = sum(c["value"] for c in cubes if c["t_release"] is not None and c["t_release"] <= t)
+        row = next(r for r in md.splitlines() if r.startswith(f"| {rid} (scara4) |"))
+        share = f"{100 * value / line:.0f} %"
+        assert row.endswith(f"| {share} | {60 * len(mine) / t:.1f} | {60 * value / t:.1f} |"), row
 
 
 def test_the_hindsight_bound_is_shown_when_asked_and_bounds_the_run():
     settings = replace(LINE2, compare=NO_COMPARISON, duration_s=2.0, hindsight=True)
-    result = run_line_outcome(load_line_cell(settings, scene_files()), lambda _t, _f: None)
+    result = run_line_outcome(load_line_cell(settings, scene_files()), lambda _t, _f: None, scene_files())
     bound = result.main.report["hindsight"]
     assert bound["value"] is not None and bound["value"] >= result.main.run.value
     assert f"hindsight bound {bound['value']:g}" in kpi_markdown(result.main, None, 1.0)
@@ -316,7 +344,7 @@ def test_the_report_download_is_a_valid_line_report(outcome: LineOutcome):
 
 def test_the_kpi_csv_has_a_row_per_run_and_second_restating_the_curves(outcome: LineOutcome):
     assert outcome.other is not None
-    rows = list(csv.reader(io.StringIO(series_csv_bytes([outcome.main.curves, outcome.other.curves]).decode())))
+    rows = list(csv.reader(io.StringIO(series_csv([outcome.main.curves, outcome.other.curves]))))
     head = rows[0]
     assert head[:3] == ["run", "t_s", "value"] and "r2_picks_per_min" in head
     body = [r for r in rows[1:] if r != head]
@@ -325,6 +353,26 @@ def test_the_kpi_csv_has_a_row_per_run_and_second_restating_the_curves(outcome: 
     assert len(body) == len(main) + len(outcome.other.curves.t)
     col = head.index("r1_sorted")
     assert [float(r[col]) for r in main] == list(outcome.main.curves.sorted["r1"])
+
+
+def test_the_kpi_csv_is_one_table_when_the_runs_have_different_robots(fewer: LineOutcome):
+    assert fewer.other is not None
+    rows = list(csv.reader(io.StringIO(series_csv([fewer.main.curves, fewer.other.curves]))))
+    head, body = rows[0], rows[1:]
+    assert head.count("run") == 1 and all(r[0] != "run" for r in body) and all(len(r) == len(head) for r in body)
+    r2 = head.index("r2_sorted")
+    alone = [r for r in body if r[0] == fewer.other.curves.label]
+    assert alone and all(r[r2] == "" for r in alone)  # the compared run has no r2
+    released = sum(1 for c in fewer.other.report["cubes"] if c["outcome"] == "sorted")
+    assert float(alone[-1][head.index("sorted")]) == released
+
+
+def test_a_curve_read_on_another_clock_holds_its_last_point_and_ends_with_its_run():
+    t, y = np.array([1.0, 2.0, 2.5]), np.array([10.0, 20.0, 25.0])
+    x = np.array([0.5, 1.0, 1.5, 2.0, 2.5, 3.0])
+    got = on_clock(t, y, x)
+    assert np.isnan(got[0]) and np.isnan(got[-1])
+    assert list(got[1:5]) == [10.0, 10.0, 20.0, 25.0]
 
 
 # ------------------------------------------------------------------------------------------ session
@@ -363,6 +411,27 @@ def test_a_session_in_line_mode_runs_the_line_and_plays_it():
     assert session.clock.playing and session.outcome is None  # the batch side is untouched
     assert session.request_line(LINE2) is not None  # not busy any more
     session.close()
+
+
+def test_a_camera_past_every_reach_is_refused_when_the_line_is_laid_out_before_any_run():
+    rec = LineRecorder()
+    session = Session(files=scene_files(), listener=rec)
+    session.request_line_cell(replace(LINE2, camera_at_m=1.8)).result(timeout=120)  # reach ends near 1.7 m
+    session.close()
+    assert any("camera.at_m" in e and "downstream of everything" in e for e in rec.errors()), rec.errors()
+    assert session.line_cell is None
+
+
+def test_a_batch_cell_and_a_line_requested_back_to_back_are_both_loaded():
+    from app.ui.controls import SceneSettings
+
+    rec = LineRecorder()
+    session = Session(files=scene_files(), listener=rec)
+    session.request_cell(SceneSettings(scene="paper.json", scene_seed=1, n_cubes=9, robot="arm4", speed=0.03))
+    session.request_line_cell(LINE2)
+    session.when_idle().result(timeout=120)
+    session.close()
+    assert session.cell is not None and session.line_cell is not None  # neither request skipped the other
 
 
 def test_a_layout_the_line_refuses_is_reported_not_raised():

@@ -544,3 +544,40 @@ def test_a_tab_in_line_mode_runs_the_line_while_another_tab_keeps_its_batch_cell
     finally:
         close_tab(line_tab, line_page)
         close_tab(batch_tab, batch_page)
+
+
+def test_a_line_runs_status_stays_in_the_line_folder_when_the_tab_switches_to_batch(planner: PlannerServer):
+    tab, page = open_tab(planner)
+    try:
+        page.on_mode("line")
+        page.session.when_idle().result(timeout=60)
+        p, lp = page.panel, page.panel.line
+        lp.duration.value = "8"
+        lp.planner.value = "greedy"
+        assert page.on_run_line()
+        page.on_mode("batch")  # while the line runs
+        wait_for(lambda: page.session.line_outcome is not None and not page.session.busy, timeout=300, what="run")
+        page.session.when_idle().result(timeout=60)
+        assert lp.status.content.startswith("ran ") and "of the line" in lp.status.content
+        assert "line" not in p.status.content and not p.progress.visible  # the batch folder heard nothing
+        assert not p.plan_button.disabled and not lp.run_button.disabled
+        assert len(page.view._urdfs) == 1  # the batch cell stays drawn; the line waits for its mode
+        page.on_mode("line")
+        assert len(page.view._urdfs) == 2 and set(lp.plots) == {"value_per_min", "picks_per_min", "recovery"}
+    finally:
+        close_tab(tab, page)
+
+
+def test_robots_changed_while_another_line_value_is_refused_still_shows_every_robots_model(planner: PlannerServer):
+    tab, page = open_tab(planner)
+    try:
+        page.on_mode("line")
+        page.session.when_idle().result(timeout=60)
+        lp = page.panel.line
+        lp.duration.value = "0"
+        lp.n_robots.value = "3"
+        page.on_line_robots_changed()
+        assert lp.models[2].visible and lp.models[2].value == "scara4"  # what will run is on show
+        assert "Duration must be a number from 1 to 600 s" in lp.error.content
+    finally:
+        close_tab(tab, page)

@@ -15,6 +15,7 @@ from typing import Any
 
 import viser
 
+from app.line_curves import series_csv
 from app.motion import MOTIONS
 from app.paths import DEFAULT_SCENE
 from app.policy import POLICIES
@@ -22,11 +23,13 @@ from app.robot import available_robots
 from app.scene import Scene, load_scene
 from app.ui.cell import CellView
 from app.ui.controls import (
+    ROBOTS_RANGE,
     InputError,
     LineSettings,
     PlanSettings,
     SceneSettings,
     parse_float,
+    parse_int,
     parse_line_settings,
     parse_plan_settings,
     parse_scene_settings,
@@ -34,7 +37,7 @@ from app.ui.controls import (
     scene_label,
 )
 from app.ui.line_board import NO_LINE_RUN, kpi_markdown
-from app.ui.line_work import LineCell, LineOutcome, line_files, report_json_bytes, series_csv_bytes
+from app.ui.line_work import LineCell, LineOutcome, line_files, report_json_bytes
 from app.ui.listing import listing_markdown
 from app.ui.panel import BATCH_MODE, LINE_MODE, NO_PLAN, PLAYBACK_RATES, ControlPanel
 from app.ui.scoreboard import CompareRow, compare_markdown, scoreboard_markdown
@@ -253,8 +256,11 @@ class ClientPage:
         self.on_line_layout_changed()
 
     def on_line_robots_changed(self) -> None:
-        settings, error = self.validate_line()
-        n = len(settings.models) if settings is not None else None
+        """Robots changed: as many model choices as robots, whatever else is refused, then lay out."""
+        try:
+            n = parse_int("Robots", self.panel.line.n_robots.value, *ROBOTS_RANGE)
+        except InputError:
+            n = None  # validate_line says why
         if n is not None:
             with self._lock:
                 self.panel.line.show_robot_controls(n)
@@ -285,7 +291,7 @@ class ClientPage:
             name, content = outcome.download_name(".line-report.json"), report_json_bytes(outcome.main.report)
         elif what == "series":
             runs = [outcome.main.curves] + ([outcome.other.curves] if outcome.other is not None else [])
-            name, content = outcome.download_name(".kpi-series.csv"), series_csv_bytes(runs)
+            name, content = outcome.download_name(".kpi-series.csv"), series_csv(runs).encode()
         else:
             name, content = outcome.download_name(".programs.zip"), outcome.zip_bytes
         self.client.send_file_download(name, content, save_immediately=True)
@@ -407,12 +413,14 @@ class ClientPage:
     # ---------------------------------------------------------------------- SessionListener
     # Under the page's lock: the worker, the playback loop and viser's callback threads all write here, and
     # the panel's record of what each markdown element shows must stay true.
-    # Status and errors go to the folder of the mode on show; busy to both (one job at a time per tab).
+    # A status or error goes to the folder of the mode it belongs to (the job's, or the one on show for an
+    # answer to a click); busy disables both folders' buttons (one job at a time per tab), and only the
+    # job's folder shows its progress.
     def show_status(self, text: str, fraction: float | None) -> None:
         if not self.alive():
             return
         with self._lock:
-            if self.session.mode == LINE:
+            if self.session.reporting_mode == LINE:
                 self.panel.line.show_status(text, fraction)
             else:
                 self.panel.show_status(text, fraction)
@@ -421,7 +429,7 @@ class ClientPage:
         if not self.alive():
             return
         with self._lock:
-            if self.session.mode == LINE:
+            if self.session.reporting_mode == LINE:
                 self.panel.line.show_error(text)
             else:
                 self.panel.show_error(text)
@@ -430,13 +438,16 @@ class ClientPage:
         if not self.alive():
             return
         with self._lock:
-            self.panel.show_busy(busy)
-            self.panel.line.show_busy(busy)
+            job = self.session.job_mode
+            self.panel.show_busy(busy, progress=busy and job != LINE)
+            self.panel.line.show_busy(busy, progress=busy and job == LINE)
 
+    # Each re-checks the mode under the page's lock: a switch of mode waits for a drawing under way, then
+    # draws its own (on_mode sets the session's mode first, without the page's lock).
     def show_cell(self, cell: Cell) -> None:
-        if not self.alive() or self.session.mode != BATCH:
-            return
         with self._lock:
+            if not self.alive() or self.session.mode != BATCH:
+                return
             self.view.draw(cell.problem)
             p = self.panel
             p.set_markdown(p.scoreboard, "scoreboard", NO_PLAN)
@@ -447,9 +458,9 @@ class ClientPage:
             self.render(0.0)
 
     def show_outcome(self, outcome: Outcome) -> None:
-        if not self.alive() or self.session.mode != BATCH:
-            return
         with self._lock:
+            if not self.alive() or self.session.mode != BATCH:
+                return
             self.panel.show_history(outcome.result.history)
             self.panel.show_time_range(outcome.playback.t_end)
             self.panel.show_downloads(True)
@@ -472,20 +483,21 @@ class ClientPage:
             self.panel.set_markdown(self.panel.compare, "compare", compare_markdown(rows, caption))
 
     def show_line_cell(self, cell: LineCell) -> None:
-        if not self.alive() or self.session.mode != LINE:
-            return
         with self._lock:
+            if not self.alive() or self.session.mode != LINE:
+                return
             self.view.draw_line(cell.scene, cell.reach_m, None)
             line = self.panel.line
+            line.clear_curves()
             line.set_markdown(line.kpis, "kpis", NO_LINE_RUN)
             line.show_downloads(False)
             self.panel.show_time_range(cell.playback.t_end)
             self.render(0.0)
 
     def show_line_outcome(self, outcome: LineOutcome) -> None:
-        if not self.alive() or self.session.mode != LINE:
-            return
         with self._lock:
+            if not self.alive() or self.session.mode != LINE:
+                return
             self.view.draw_line(outcome.cell.scene, outcome.cell.reach_m, outcome.main.run.scene)
             self.panel.line.show_outcome(outcome)
             self.panel.line.show_downloads(True)

@@ -223,12 +223,16 @@ class LineSettings:
     hindsight: bool
 
 
-def comparison_choices(n_robots: int, policies: tuple[str, ...] | list[str]) -> list[str]:
-    """What a run can be compared with: another policy (several robots), or the first N robots."""
+def comparison_choices(
+    n_robots: int, policies: tuple[str, ...] | list[str], layouts: tuple[str, ...] | list[str] = ()
+) -> list[str]:
+    """What a run can be compared with on the same stream: another policy (several robots), the first N
+    robots, or another line scene's robots (`layouts`: the other line scenes)."""
     out = [NO_COMPARISON]
     if n_robots > 1:
         out += [f"policy: {p}" for p in policies]
     out += [f"robots: {n}" for n in range(1, n_robots)]
+    out += [f"layout: {name}" for name in layouts]
     return out
 
 
@@ -276,8 +280,9 @@ def parse_line_settings(
     n = parse_int("Robots", n_robots, *ROBOTS_RANGE)
     chosen = tuple(parse_choice(f"Robot {k + 1}", models[k], robots) for k in range(n))
     policy_name = parse_choice("Policy", policy, list(policies))
-    choices = comparison_choices(n, policies)
-    versus = parse_choice("Compare with", compare, [*comparison_choices(4, policies)])
+    layouts = [s for s in scenes if s != name]
+    choices = comparison_choices(n, policies, layouts)
+    versus = parse_choice("Compare with", compare, comparison_choices(ROBOTS_RANGE[1], policies, layouts))
     if versus not in choices:
         raise InputError(f"Compare with: {versus} needs more robots than the line's {n}")
     if versus == f"policy: {policy_name}":

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import math
 
-from app.ui.line_work import KpiCurves, LineRunView, upto
+from app.line_curves import KpiCurves, upto
+from app.ui.line_work import LineRunView
 from app.ui.scoreboard import fmt_value
 
 NO_LINE_RUN = "No line run yet: set the line up and press **Run line**."
@@ -26,19 +27,23 @@ def _pct(x: float) -> str:
 
 def kpi_markdown(main: LineRunView, other: LineRunView | None, t: float) -> str:
     """The readout at t: a row for the line and each robot (sorted, value, picks/min, value/min), then
-    recovery per material, the hindsight bound when computed, and the compared run's line row."""
+    recovery per material (the line's: a cube is lost by the line, not by one robot), the hindsight bound
+    when computed, and the compared run's line row."""
     c = main.curves
     k = _at(c, t)
     rows = [
-        f"| at t = {t:.1f} s | sorted | value | picks/min | value/min |",
-        "|---|---:|---:|---:|---:|",
+        f"| at t = {t:.1f} s | sorted | value | share | picks/min | value/min |",
+        "|---|---:|---:|---:|---:|---:|",
     ]
 
     def row(name: str, curves: KpiCurves, key: str, k: int | None) -> str:
+        """A row of the table; `share` is a robot's part of its line's value so far."""
         if k is None:
-            return f"| {name} | 0 | 0 | — | — |"
+            return f"| {name} | 0 | 0 | — | — | — |"
+        line = curves.value["line"][k]
+        share = "—" if key == "line" or line <= 0 else f"{100 * curves.value[key][k] / line:.0f} %"
         return (
-            f"| {name} | {curves.sorted[key][k]:.0f} | {fmt_value(curves.value[key][k])} "
+            f"| {name} | {curves.sorted[key][k]:.0f} | {fmt_value(curves.value[key][k])} | {share} "
             f"| {_num(curves.picks_per_min[key][k])} | {_num(curves.value_per_min[key][k])} |"
         )
 

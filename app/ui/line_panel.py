@@ -13,6 +13,7 @@ from typing import Any
 import numpy as np
 import viser
 
+from app.line_curves import on_clock
 from app.motion import MOTIONS
 from app.planning import DEFAULT_PLANNER, PLANNER_NAMES
 from app.policy import DEFAULT_POLICY, POLICIES
@@ -31,8 +32,8 @@ from app.ui.controls import (
     comparison_choices,
 )
 from app.ui.line_board import NO_LINE_RUN
-from app.ui.line_work import KpiCurves, LineOutcome, upto
-from app.ui.widgets import number_text, set_value
+from app.ui.line_work import LineOutcome
+from app.ui.widgets import StatusPanel, number_text, set_value
 
 DEFAULT_DURATION_S = 30.0  # s of feed: a two-robot line runs in about as long on this machine
 ROBOT_COLORS = ("#1f77b4", "#ff7f0e", "#9467bd", "#8c564b")  # r1..r4 in the curves
@@ -48,7 +49,7 @@ def mix_text(scene: Scene) -> str:
     return ", ".join(number_text(scene.feed.mix.get(m, 0.0)) for m in scene.materials)
 
 
-class LinePanel:
+class LinePanel(StatusPanel):
     """GUI of the line mode. Built in two steps, so that its folders sit among the batch mode's (viser
     orders elements by creation): the setup folder here, the results with `add_result_folders`."""
 
@@ -90,6 +91,8 @@ class LinePanel:
         self._n_models = 1  # model choices on show
         self.results: list[viser.GuiFolderHandle] = []
         self.plots: dict[str, viser.GuiUplotHandle] = {}
+        self._x = np.zeros(0)  # s: the charts' clock
+        self._columns: dict[str, list[np.ndarray]] = {}  # chart -> its curves on that clock
         self._shown: dict[str, str] = {}
         self._plotted_n, self._plotted_at = -1, 0.0
 
@@ -137,29 +140,12 @@ class LinePanel:
         for folder in self.results:
             folder.visible = visible
 
-    def set_markdown(self, handle: viser.GuiMarkdownHandle, key: str, text: str) -> None:
-        if self._shown.get(key) != text:
-            self._shown[key] = text
-            handle.content = text
-
-    def show_error(self, text: str) -> None:
-        self.set_markdown(self.error, "error", f"**⚠ {text}**" if text else "")
-        self.error.visible = bool(text)
-
-    def show_status(self, text: str, fraction: float | None) -> None:
-        self.set_markdown(self.status, "status", text)
-        if fraction is None:
-            self.progress.visible = False
-        else:
-            set_value(self.progress, float(np.clip(100.0 * fraction, 0.0, 100.0)))
-            self.progress.visible = fraction < 1.0
-
-    def show_busy(self, busy: bool) -> None:
+    def show_busy(self, busy: bool, *, progress: bool = True) -> None:
+        """One job at a time per tab: buttons off while one runs; `progress`: it is this folder's job."""
         self.run_button.disabled = busy
         self.cancel_button.visible = busy
-        if busy:
-            set_value(self.progress, 0.0)
-            self.progress.visible = True
+        if progress:
+            self.show_progress_from_zero()
 
     def fill_from(self, scene: Scene) -> None:
         """The controls take a line scene's own layout, belt and feed (a new line scene was chosen)."""
@@ -182,7 +168,8 @@ class LinePanel:
                 set_value(m, self.models[k - 1].value)
             m.visible = k < n
         self._n_models = n
-        choices = comparison_choices(n, POLICIES)
+        layouts = [s for s in self.scene.options if s != self.scene.value]
+        choices = comparison_choices(n, POLICIES, layouts)
         self.compare.options = choices
         if self.compare.value not in choices:
             set_value(self.compare, NO_COMPARISON)
@@ -193,15 +180,32 @@ class LinePanel:
             b.disabled = not enabled
 
     # ------------------------------------------------------------------------------------- curves
-    def show_outcome(self, outcome: LineOutcome) -> None:
-        """Rebuild the curves for this run's robots and the run compared with (drawn from t = 0 on)."""
+    def clear_curves(self) -> None:
+        """No run: no charts (a new layout is not the run they drew)."""
         for plot in self.plots.values():
             plot.remove()
         self.plots = {}
         self._plotted_n, self._plotted_at = -1, 0.0
+
+    def show_outcome(self, outcome: LineOutcome) -> None:
+        """Rebuild the curves for this run's robots and the run compared with (drawn from t = 0 on)."""
+        self.clear_curves()
         gui = self.client.gui
         main, other = outcome.main.curves, outcome.other.curves if outcome.other is not None else None
         materials = outcome.cell.scene.materials
+        # One clock for both runs: every point of each; a run is read at its last point (NaN once it ended).
+        x = self._x = np.unique(np.concatenate([main.t, other.t])) if other is not None else main.t
+        self._columns = {}
+        for key in ("value_per_min", "picks_per_min"):
+            cols = [on_clock(main.t, getattr(main, key)[r], x) for r in main.value]
+            if other is not None:
+                cols.append(on_clock(other.t, getattr(other, key)["line"], x))
+            self._columns[key] = cols
+        cols = [on_clock(main.t, main.recovery, x)]
+        cols += [on_clock(main.t, main.recovery_per_material[m], x) for m in main.recovery_per_material]
+        if other is not None:
+            cols.append(on_clock(other.t, other.recovery, x))
+        self._columns["recovery"] = cols
         with self.kpi_folder:
             for key, title in (("value_per_min", "value per minute"), ("picks_per_min", "picks/min")):
                 series: list[Any] = [
@@ -248,35 +252,22 @@ class LinePanel:
             )
 
     def show_curves(self, outcome: LineOutcome, t: float) -> None:
-        """The curves up to playback time t (only when a new point has come into view)."""
-        main = outcome.main.curves
-        other = outcome.other.curves if outcome.other is not None else None
-        n = max(1, upto(main, t))
-        now = time.monotonic()
-        if n == self._plotted_n or not self.plots:
+        """The curves up to playback time t (only when a new point has come into view); at the playback's
+        end, all of both runs (the compared run may end later)."""
+        if not self.plots:
             return
-        fast = 0 <= self._plotted_n < n < len(main.t) and now - self._plotted_at < PLOT_MIN_INTERVAL_S
+        x = self._x
+        end = t >= outcome.playback.t_end - 1e-9
+        n = len(x) if end else int(np.searchsorted(x, t + 1e-9, side="right"))
+        now = time.monotonic()
+        if n == self._plotted_n:
+            return
+        fast = 0 <= self._plotted_n < n < len(x) and now - self._plotted_at < PLOT_MIN_INTERVAL_S
         if fast:
             return  # playing fast: a few updates a second are enough (scrubbing back always redraws)
         self._plotted_n, self._plotted_at = n, now
-        x = main.t[:n]
-
-        def aligned(curves: KpiCurves, y: np.ndarray) -> np.ndarray:
-            """A curve on the main run's clock: the compared run may be shorter or longer."""
-            if curves is main:
-                return np.asarray(y[:n], dtype=float)
-            out = np.full(n, np.nan)
-            m = min(n, len(curves.t))
-            out[:m] = y[:m]
-            return out
-
-        for key in ("value_per_min", "picks_per_min"):
-            cols = [x, *(aligned(main, getattr(main, key)[r]) for r in main.value)]
-            if other is not None:
-                cols.append(aligned(other, getattr(other, key)["line"]))
-            self.plots[key].data = tuple(cols)
-        cols = [x, aligned(main, main.recovery)]
-        cols += [aligned(main, main.recovery_per_material[m]) for m in main.recovery_per_material]
-        if other is not None:
-            cols.append(aligned(other, other.recovery))
-        self.plots["recovery"].data = tuple(cols)
+        for key, cols in self._columns.items():
+            if n == 0:  # before the first point: an empty chart (uPlot wants one point)
+                self.plots[key].data = tuple(np.array([np.nan if k else 0.0]) for k in range(len(cols) + 1))
+            else:
+                self.plots[key].data = (x[:n], *(c[:n] for c in cols))

@@ -7,23 +7,21 @@ command line uses, so what the page shows is what `sortcell line` reports for th
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 import time
-import zipfile
-from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from app.cell_folder import MANIFEST_FILE, cell_folder_texts
+from app.cell_folder import cell_folder_zip
 from app.errors import SceneError
 from app.layout import line_layout
-from app.line import LineRun, hindsight_value, line_programs, line_simulation, probe_cubes, run_line
-from app.line_report import Hindsight, kpi_series, line_report
+from app.line import LineRun, check_layout, hindsight_value, line_programs, line_simulation, probe_cubes, run_line
+from app.line_curves import KpiCurves, kpi_curves
+from app.line_report import Hindsight, line_report
 from app.planning import PlannerError
 from app.problem import Problem, ProblemSettings
 from app.program import Program
@@ -34,8 +32,14 @@ from app.ui.playback import Playback
 
 StatusCallback = Callable[[str, float], None]
 
-CURVE_STEP_S = 1.0  # s: the KPI curves the page draws have a point a second
-HINDSIGHT_MAX_CUBES = 40  # a run longer than this has no hindsight bound on the page (the exact DP's reach)
+# The page's hindsight bound stops here: the exact DP of one robot solves a camera's horizon of a paper-like
+# stream in about a second up to 40 cubes; the exact cell yardstick of several robots refuses past 14.
+HINDSIGHT_MAX_CUBES = {1: 40, "several": 14}
+
+
+def hindsight_limit(n_robots: int) -> int:
+    """Most cubes fed for which the page computes the hindsight bound of a line of n robots."""
+    return HINDSIGHT_MAX_CUBES[1] if n_robots == 1 else HINDSIGHT_MAX_CUBES["several"]
 
 
 def line_files(files: Mapping[str, Path]) -> dict[str, Path]:
@@ -100,103 +104,17 @@ def idle_playback(scene: Scene) -> Playback:
 
 
 def load_line_cell(settings: LineSettings, files: Mapping[str, Path]) -> LineCell:
+    """The line the controls describe, checked as the engine checks it before a run (a layout it would
+    refuse is refused now, with the engine's one line), with each robot's reach for drawing."""
     scene = build_line_scene(settings, files)
     problem_settings = ProblemSettings(motion=settings.motion)
+    check_layout(scene, problem_settings)
     return LineCell(
         settings=settings,
         scene=scene,
         reach_m=tuple(robot_reach(scene, problem_settings)),
         playback=idle_playback(scene),
     )
-
-
-# ------------------------------------------------------------------------------------------- curves
-@dataclass(frozen=True, kw_only=True)
-class KpiCurves:
-    """A run's KPIs over time at CURVE_STEP_S: for the line, per robot (by id), and recovery per material.
-
-    Every array is aligned with `t` (s); recovery is NaN while no cube's outcome is decided.
-    """
-
-    label: str
-    t: np.ndarray
-    value: dict[str, np.ndarray]  # "line" and robot ids -> value sorted so far
-    sorted: dict[str, np.ndarray]  # cubes sorted so far
-    value_per_min: dict[str, np.ndarray]
-    picks_per_min: dict[str, np.ndarray]
-    recovery: np.ndarray
-    recovery_per_material: dict[str, np.ndarray]
-
-
-def _floats(xs: Sequence[float | None]) -> np.ndarray:
-    return np.asarray([np.nan if x is None else x for x in xs], dtype=float)
-
-
-def kpi_curves(report: Mapping[str, Any], label: str) -> KpiCurves:
-    """The report's KPIs over time from its cube log (app.line_report.kpi_series), robot by robot too.
-
-    A robot's curves count the cubes it sorted, over the same clock as the line's (every cube's span)."""
-    cubes = list(report["cubes"])
-    materials = list(report["kpi"]["per_material"])
-    line = kpi_series(cubes, materials, step_s=CURVE_STEP_S)
-    t = np.asarray(line["t"], dtype=float)
-    keys = {"line": cubes}
-    for r in report["robots"]:
-        # Lost cubes keep the robot's clock running to the line's end; they count for no robot's value.
-        keys[r["id"]] = [c if c["robot"] == r["id"] else {**c, "outcome": "lost"} for c in cubes]
-    value, done, vpm, ppm = {}, {}, {}, {}
-    for key, log in keys.items():
-        s = line if key == "line" else kpi_series(log, materials, step_s=CURVE_STEP_S)
-        value[key] = _floats(s["value"])
-        done[key] = _floats(s["sorted"])
-        vpm[key] = _floats(s["value_per_min"])
-        ppm[key] = _floats(s["picks_per_min"])
-    return KpiCurves(
-        label=label,
-        t=t,
-        value=value,
-        sorted=done,
-        value_per_min=vpm,
-        picks_per_min=ppm,
-        recovery=_floats(line["recovery"]),
-        recovery_per_material={m: _floats(v) for m, v in line["recovery_per_material"].items()},
-    )
-
-
-def upto(curves: KpiCurves, t: float) -> int:
-    """How many points of the curves lie at or before playback time t (s)."""
-    return int(np.searchsorted(curves.t, t + 1e-9, side="right"))
-
-
-def series_csv_bytes(curves: Sequence[KpiCurves]) -> bytes:
-    """The KPI curves as CSV: one row per run and time, one column per KPI (line, then each robot)."""
-    out = io.StringIO()
-    w = csv.writer(out, lineterminator="\n")
-    header: list[str] = []
-    for c in curves:
-        robots = [k for k in c.value if k != "line"]
-        materials = list(c.recovery_per_material)
-        head = ["run", "t_s", "value", "sorted", "value_per_min", "picks_per_min", "recovery"]
-        head += [f"recovery_{m}" for m in materials]
-        for r in robots:
-            head += [f"{r}_value", f"{r}_sorted", f"{r}_value_per_min", f"{r}_picks_per_min"]
-        if head != header:  # a run with other robots starts a block of its own
-            w.writerow(head)
-            header = head
-        for k, t in enumerate(c.t):
-            row: list[object] = [c.label, f"{t:g}"]
-            row += [_cell(c.value["line"][k]), _cell(c.sorted["line"][k])]
-            row += [_cell(c.value_per_min["line"][k]), _cell(c.picks_per_min["line"][k]), _cell(c.recovery[k])]
-            row += [_cell(c.recovery_per_material[m][k]) for m in materials]
-            for r in robots:
-                row += [_cell(c.value[r][k]), _cell(c.sorted[r][k])]
-                row += [_cell(c.value_per_min[r][k]), _cell(c.picks_per_min[r][k])]
-            w.writerow(row)
-    return out.getvalue().encode()
-
-
-def _cell(x: float) -> str:
-    return "" if not np.isfinite(x) else f"{x:.6g}"
 
 
 # ------------------------------------------------------------------------------------------- a run
@@ -255,8 +173,12 @@ def _one_run(
 
 
 def _hindsight(run: LineRun) -> Hindsight:
-    if len(run.cubes) > HINDSIGHT_MAX_CUBES:
-        return Hindsight(refused=f"{len(run.cubes)} cubes fed: the exact bound stops at {HINDSIGHT_MAX_CUBES}")
+    limit = hindsight_limit(len(run.robots))
+    if len(run.cubes) > limit:
+        robots = "one robot" if len(run.robots) == 1 else f"{len(run.robots)} robots"
+        return Hindsight(
+            refused=f"{len(run.cubes)} cubes fed: the exact bound of {robots} stops at {limit} (run a shorter one)"
+        )
     try:
         return Hindsight(value=hindsight_value(run))
     except PlannerError as exc:
@@ -269,16 +191,22 @@ def _view(run: LineRun, settings: LineSettings, scene_label: str, hindsight: boo
     return LineRunView(label=label, run=run, report=report, curves=kpi_curves(report, label))
 
 
-def comparison_scene(cell: LineCell, compare: str) -> tuple[Scene, str | None]:
-    """The scene and policy of the comparison run: 'policy: P' (same robots) or 'robots: N' (the first N)."""
+def comparison_scene(cell: LineCell, compare: str, files: Mapping[str, Path]) -> tuple[Scene, str | None]:
+    """The scene and policy of the comparison run, on the same belt and feed (so the same stream):
+    'policy: P' (same robots), 'robots: N' (the first N) or 'layout: F' (line scene F's own robots)."""
     kind, _, what = compare.partition(": ")
     if kind == "robots":
         return cell.scene.with_robots(cell.scene.robot_ids[: int(what)]), cell.settings.policy
+    if kind == "layout":
+        models = tuple(r.model for r in load_scene(files[what]).robots)
+        other = replace(cell.settings, scene=what, models=models, compare=NO_COMPARISON)
+        return build_line_scene(other, files), cell.settings.policy if len(models) > 1 else None
     return cell.scene, what
 
 
-def run_line_outcome(cell: LineCell, status: StatusCallback) -> LineOutcome:
-    """Run the line (and its comparison), then build the playback, programs and downloads."""
+def run_line_outcome(cell: LineCell, status: StatusCallback, files: Mapping[str, Path]) -> LineOutcome:
+    """Run the line (and its comparison), then build the playback, programs and downloads. `status` is
+    called often all along (a Cancel raises from it); `files` are the line scenes a layout may name."""
     wall0 = time.perf_counter()
     settings = cell.settings
     two = settings.compare != NO_COMPARISON
@@ -287,15 +215,17 @@ def run_line_outcome(cell: LineCell, status: StatusCallback) -> LineOutcome:
     main = _view(run, settings, settings.scene, settings.hindsight)
     other = None
     if two:
-        scene, policy = comparison_scene(cell, settings.compare)
+        scene, policy = comparison_scene(cell, settings.compare, files)
         other_run = _one_run(scene, settings, policy, status, (0.45, 0.75))
         other = _view(other_run, settings, settings.scene, settings.hindsight)
-    status("simulating each robot's trajectory", 0.78)
-    sims = {r.id: line_simulation(run, r.id) for r in run.robots}
-    status("compiling the programs", 0.84)
+    sims = {}
+    for k, r in enumerate(run.robots):  # a few seconds a robot: the status between them is where Cancel acts
+        status(f"simulating robot {r.id}'s trajectory", 0.76 + 0.1 * k / len(run.robots))
+        sims[r.id] = line_simulation(run, r.id)
+    status("compiling the programs", 0.86)
     programs = line_programs(run, sims=sims)
-    status("checking the programs against each other", 0.88)
-    zip_bytes = programs_zip_bytes(run, programs)
+    status("checking the programs against each other", 0.9)
+    zip_bytes = cell_folder_zip(run, programs)
     status("preparing the playback", 0.95)
     problems = {r.id: sims[r.id].problem for r in run.robots}
     playback = Playback.of_line(run.scene, [(problems[r.id], sims[r.id]) for r in run.robots])
@@ -308,16 +238,6 @@ def run_line_outcome(cell: LineCell, status: StatusCallback) -> LineOutcome:
         zip_bytes=zip_bytes,
         wall_s=time.perf_counter() - wall0,
     )
-
-
-def programs_zip_bytes(run: LineRun, programs: dict[str, Program]) -> bytes:
-    """The run's folder (one program per robot and the cell manifest, cross-checked) as a zip."""
-    texts = cell_folder_texts(run, programs)
-    buf = io.BytesIO()
-    with zipfile.ZipFile(buf, "w", compression=zipfile.ZIP_DEFLATED) as z:
-        for name in sorted(texts, key=lambda n: n == MANIFEST_FILE):
-            z.writestr(name, texts[name])
-    return buf.getvalue()
 
 
 def report_json_bytes(report: Mapping[str, Any]) -> bytes:

@@ -20,7 +20,7 @@ from app.ui.controls import (
     accepted_whole,
 )
 from app.ui.line_panel import LinePanel
-from app.ui.widgets import number_text, set_value
+from app.ui.widgets import StatusPanel, number_text, set_value
 
 if TYPE_CHECKING:
     pass  # the base of every input handle, the progress bar's too
@@ -36,7 +36,7 @@ MODE_NOTES = {
 T = TypeVar("T")
 
 
-class ControlPanel:
+class ControlPanel(StatusPanel):
     """GUI folders of one client: cell, planner, playback, scoreboard, convergence, compare and program."""
 
     def __init__(
@@ -171,32 +171,13 @@ class ControlPanel:
         }
 
     # ----------------------------------------------------------------------------------- showing
-    def set_markdown(self, handle: viser.GuiMarkdownHandle, key: str, text: str) -> None:
-        """Send markdown only when it changed: the playback loop calls this many times a second."""
-        if self._shown.get(key) != text:
-            self._shown[key] = text
-            handle.content = text
-
-    def show_error(self, text: str) -> None:
-        """A refusal or failure, in plain sight under the buttons; empty text hides it."""
-        self.set_markdown(self.error, "error", f"**⚠ {text}**" if text else "")
-        self.error.visible = bool(text)
-
-    def show_status(self, text: str, fraction: float | None) -> None:
-        self.set_markdown(self.status, "status", text)
-        if fraction is None:
-            self.progress.visible = False
-        else:
-            set_value(self.progress, float(np.clip(100.0 * fraction, 0.0, 100.0)))
-            self.progress.visible = fraction < 1.0
-
-    def show_busy(self, busy: bool) -> None:
+    def show_busy(self, busy: bool, *, progress: bool = True) -> None:
+        """One job at a time per tab: buttons off while one runs; `progress`: it is this folder's job."""
         self.plan_button.disabled = busy
         self.compare_button.disabled = busy
         self.cancel_button.visible = busy
-        if busy:
-            set_value(self.progress, 0.0)
-            self.progress.visible = True
+        if progress:
+            self.show_progress_from_zero()
 
     def show_random_controls(self) -> None:
         random = self.scene.value == RANDOM_SCENE

@@ -267,7 +267,10 @@ class Session:
         self._worker = ThreadPoolExecutor(max_workers=1, thread_name_prefix="sortcell-plan")
         self._closed = threading.Event()
         self._job: threading.Event | None = None  # the plan or comparison queued or running: its cancel flag
-        self._load_request = 0  # only the latest scene request is worth loading
+        self.job_mode: str | None = None  # the mode whose job that is (its folder shows its progress)
+        self._load_request = {BATCH: 0, LINE: 0}  # per mode, only the latest layout request is worth loading
+        self._mode_t = {BATCH: 0.0, LINE: 0.0}  # playback time each mode was left at
+        self._reporting = threading.local()  # in the worker: the mode of the job it runs
 
     # ------------------------------------------------------------------------------- requests
     @property
@@ -282,35 +285,50 @@ class Session:
     def request_cell(self, settings: SceneSettings) -> Future[None]:
         """Load the cell the scene controls describe (superseded requests still waiting are skipped)."""
         with self._lock:
-            self._load_request += 1
-            request = self._load_request
-        return self._submit(lambda: self._load_job(settings, request))
+            self._load_request[BATCH] += 1
+            request = self._load_request[BATCH]
+        return self._submit(lambda: self._load_job(settings, request), BATCH)
 
     def request_plan(self, settings: SceneSettings, plan: PlanSettings) -> Future[None] | None:
         """Plan on the cell of `settings` (loading it first if the controls changed since). None, and the
         page told why, when a plan or comparison is already queued or running."""
-        return self._submit_busy(lambda cancel: self._plan_job(settings, plan, cancel))
+        return self._submit_busy(lambda cancel: self._plan_job(settings, plan, cancel), BATCH)
 
     def request_compare(self, settings: SceneSettings, plan: PlanSettings) -> Future[None] | None:
         """Run every planner on the cell of `settings` and report the table (None when refused, as above)."""
-        return self._submit_busy(lambda cancel: self._compare_job(settings, plan, cancel))
+        return self._submit_busy(lambda cancel: self._compare_job(settings, plan, cancel), BATCH)
 
     def request_line_cell(self, settings: LineSettings) -> Future[None]:
         """Lay out the line the line controls describe (superseded requests still waiting are skipped)."""
         with self._lock:
-            self._load_request += 1
-            request = self._load_request
-        return self._submit(lambda: self._line_load_job(settings, request))
+            self._load_request[LINE] += 1
+            request = self._load_request[LINE]
+        return self._submit(lambda: self._line_load_job(settings, request), LINE)
 
     def request_line(self, settings: LineSettings) -> Future[None] | None:
         """Run the line of `settings` (and its comparison); None when refused, as for a plan."""
-        return self._submit_busy(lambda cancel: self._line_job(settings, cancel))
+        return self._submit_busy(lambda cancel: self._line_job(settings, cancel), LINE)
 
     def set_mode(self, mode: str) -> None:
-        """Show the batch cell or the line: the clock stops and starts again at 0 on the mode's playback."""
+        """Show the batch cell or the line: the clock stops, at the time this mode was left at."""
         with self._lock:
+            self._mode_t[self.mode] = self.clock.t
             self.mode = mode
-            self.clock.t, self.clock.playing = 0.0, False
+            self.clock.playing = False
+            self.clock.t = min(self._mode_t[mode], self.t_end)
+
+    @property
+    def reporting_mode(self) -> str:
+        """Whose folder a status or error belongs to: the mode of the job that reports it (in the worker),
+        else the mode on show (an answer to a click)."""
+        return getattr(self._reporting, "mode", None) or self.mode
+
+    def _restart_clock(self, mode: str, playing: bool) -> None:
+        """A new cell, line or run of `mode`: its playback starts at 0 (now, if it is on show)."""
+        if self.mode == mode:
+            self.clock.t, self.clock.playing = 0.0, playing
+        else:
+            self._mode_t[mode] = 0.0
 
     def when_idle(self) -> Future[None]:
         """A future that is done once every request made so far has been handled."""
@@ -371,12 +389,13 @@ class Session:
             self.clock.playing = playing
 
     # ------------------------------------------------------------------------------------ jobs
-    def _submit_busy(self, job: Callable[[threading.Event], None]) -> Future[None] | None:
+    def _submit_busy(self, job: Callable[[threading.Event], None], mode: str) -> Future[None] | None:
         """Queue a plan or comparison unless one is queued or running already (then say so, return None)."""
         with self._lock:  # the check and the claim are one step: callbacks arrive on several threads
             claimed = self._job is None
             if claimed:
                 cancel = self._job = threading.Event()
+                self.job_mode = mode
                 self._tell("show_busy", True)  # at once, so that Cancel shows while the job waits its turn
         if not claimed:
             self._tell("show_error", ALREADY_BUSY)
@@ -387,6 +406,7 @@ class Session:
                 if self._job is cancel:
                     self._job = None
                     self._tell("show_busy", False)
+                    self.job_mode = None
 
         def run() -> None:
             try:
@@ -396,11 +416,12 @@ class Session:
             finally:
                 release()
 
-        future = self._submit(run)
+        future = self._submit(run, mode)
         future.add_done_callback(lambda _: release())  # also when it never ran (session closed)
         return future
 
-    def _submit(self, job: Callable[[], None]) -> Future[None]:
+    def _submit(self, job: Callable[[], None], mode: str | None = None) -> Future[None]:
+        """Queue `job` on the worker; what it reports belongs to `mode`'s folder (None: the one on show)."""
         if self.closed:
             future: Future[None] = Future()
             future.set_result(None)
@@ -409,6 +430,7 @@ class Session:
         def run() -> None:
             if self.closed:
                 return
+            self._reporting.mode = mode
             try:
                 job()
             except Cancelled:
@@ -420,6 +442,8 @@ class Session:
                 log.exception("planner session job failed")
                 self._tell("show_error", f"internal error: {type(exc).__name__}: {exc}")
                 self._tell("show_status", "", None)
+            finally:
+                self._reporting.mode = None
 
         try:
             return self._worker.submit(run)
@@ -448,13 +472,12 @@ class Session:
             cell = load_cell(settings, self.files)
             with self._lock:
                 self.cell, self.outcome = cell, None
-                if self.mode == BATCH:
-                    self.clock.t, self.clock.playing = 0.0, False
+                self._restart_clock(BATCH, playing=False)
             self._tell("show_cell", cell)
         return cell
 
     def _load_job(self, settings: SceneSettings, request: int) -> None:
-        if request != self._load_request:
+        if request != self._load_request[BATCH]:
             return  # a newer request is queued behind this one
         self._ensure_cell(settings)
         self._tell("show_status", "", None)
@@ -466,8 +489,7 @@ class Session:
             raise Cancelled()  # cancelled after the last progress report: keep nothing of it
         with self._lock:
             self.outcome = outcome
-            if self.mode == BATCH:
-                self.clock.t, self.clock.playing = 0.0, True
+            self._restart_clock(BATCH, playing=True)
         self._tell("show_outcome", outcome)
         self._tell(
             "show_status", f"planned with {plan.planner} in {outcome.result.plan_time_s * 1000:.0f} ms", 1.0
@@ -488,26 +510,24 @@ class Session:
             cell = load_line_cell(settings, self.files)
             with self._lock:
                 self.line_cell, self.line_outcome = cell, None
-                if self.mode == LINE:
-                    self.clock.t, self.clock.playing = 0.0, False
+                self._restart_clock(LINE, playing=False)
             self._tell("show_line_cell", cell)
         return cell
 
     def _line_load_job(self, settings: LineSettings, request: int) -> None:
-        if request != self._load_request:
+        if request != self._load_request[LINE]:
             return
         self._ensure_line_cell(settings)
         self._tell("show_status", "", None)
 
     def _line_job(self, settings: LineSettings, cancel: threading.Event) -> None:
         cell = self._ensure_line_cell(settings)
-        outcome = run_line_outcome(cell, self._status_callback(cancel))
+        outcome = run_line_outcome(cell, self._status_callback(cancel), self.files)
         if self.closed or cancel.is_set():
             raise Cancelled()
         with self._lock:
             self.line_outcome = outcome
-            if self.mode == LINE:
-                self.clock.t, self.clock.playing = 0.0, True
+            self._restart_clock(LINE, playing=True)
         self._tell("show_line_outcome", outcome)
         run = outcome.main.run
         self._tell(

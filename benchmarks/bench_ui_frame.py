@@ -108,7 +108,7 @@ def main() -> None:
         page.session.when_idle().result(timeout=60)
         page.session.set_mode(LINE)
         page.session.line_cell, page.session.line_outcome = cell, outcome
-        page.panel.show_mode("Line")
+        page.panel.show_mode(LINE)
         page.show_line_outcome(outcome)
         pb = outcome.playback
         # Start where the most cubes are on show, so that the frames hold about 150 of them.

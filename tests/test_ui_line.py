@@ -263,11 +263,22 @@ def test_sorted_cubes_rest_in_the_bin_of_their_material_at_the_robot_that_sorted
     assert all(not end.visible[i] for i in lost)
 
 
-def test_every_arm_follows_its_own_program(outcome: LineOutcome):
-    for arm, r in enumerate(outcome.main.run.robots):
-        program = outcome.programs[r.id]
-        for n in (0, len(program.t) // 3, len(program.t) - 1):
-            np.testing.assert_allclose(outcome.playback.q_at(float(program.t[n]), arm), program.q[n], atol=1e-9)
+def test_each_arm_meets_the_cubes_it_grips_on_the_moving_belt(outcome: LineOutcome):
+    """At each grip, FK of that robot's arm in the playback puts its tool on the cube's top face where the
+    belt has carried the cube by then (the scene's motion law, not the planner's tables)."""
+    run, pb = outcome.main.run, outcome.playback
+    conv = run.scene.conveyor
+    cubes = {cube.id: cube for cube in run.scene.cubes}
+    met = set()
+    for arm, r in enumerate(run.robots):
+        kin = Problem(run.scene.for_robot(r.id), cubes=()).kin
+        for c in (c for c in outcome.main.report["cubes"] if c["robot"] == r.id):
+            cube = cubes[c["id"]]
+            p_top = np.asarray(cube.xyz) + conv.speed * c["t_grip"] * conv.direction + [0.0, 0.0, cube.size / 2]
+            p_tool = kin.fk(pb.q_at(c["t_grip"], arm))[:3, 3]
+            assert np.linalg.norm(p_tool - p_top) < 3e-3, (r.id, c["id"])
+            met.add(r.id)
+    assert met == {"r1", "r2"}
 
 
 # ------------------------------------------------------------------------------------------ KPIs

@@ -39,7 +39,7 @@ from app.ui.controls import (
 from app.ui.line_board import NO_LINE_RUN, kpi_markdown
 from app.ui.line_work import LineCell, LineOutcome, line_files, report_json_bytes
 from app.ui.listing import listing_markdown
-from app.ui.panel import BATCH_MODE, LINE_MODE, NO_PLAN, PLAYBACK_RATES, ControlPanel
+from app.ui.panel import MODE_LABELS, NO_PLAN, PLAYBACK_RATES, ControlPanel
 from app.ui.scoreboard import CompareRow, compare_markdown, scoreboard_markdown
 from app.ui.session import (
     BATCH,
@@ -201,7 +201,7 @@ class ClientPage:
         p.download_csv.on_click(lambda _: self.download("trajectory"))
 
         line = p.line
-        p.mode.on_click(lambda event: self.on_mode(LINE if event.target.value == LINE_MODE else BATCH))
+        p.mode.on_click(lambda event: self.on_mode(LINE if event.target.value == MODE_LABELS[LINE] else BATCH))
         line.scene.on_update(by_user(lambda _: self.on_line_scene_changed()))
         line.n_robots.on_update(by_user(lambda _: self.on_line_robots_changed()))
         layout: tuple[Any, ...] = (*line.models, line.speed, line.rate, line.mix, line.camera, line.motion)
@@ -232,7 +232,7 @@ class ClientPage:
         """Mode buttons: show that mode's folders and its cell or line (laying the line out the first time)."""
         self.session.set_mode(mode)
         with self._lock:
-            self.panel.show_mode(BATCH_MODE if mode == BATCH else LINE_MODE)
+            self.panel.show_mode(mode)
         if mode == LINE:
             outcome, cell = self.session.line_outcome, self.session.line_cell
             if outcome is not None:

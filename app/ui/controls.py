@@ -13,6 +13,7 @@ from app.paths import SCENES_DIR
 from app.planning import GA_PLANNERS, PLANNER_NAMES
 
 RANDOM_SCENE = "random"
+BATCH, LINE = "batch", "line"  # a tab's two modes: one batch cell, or a sorting line
 
 # Ranges the page accepts. The library accepts more (population up to 100 000), but a plan the page
 # starts should finish in seconds; the command line is the place for very long runs.

@@ -2,15 +2,17 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any, TypeVar
+from typing import Any
 
 import numpy as np
 import viser
 
 from app.planning import DEFAULT_PLANNER, GA_PLANNERS, PLANNER_NAMES, ga_defaults
 from app.ui.controls import (
+    BATCH,
     CUBES_RANGE,
     GENERATIONS_RANGE,
+    LINE,
     POPULATION_RANGE,
     RANDOM_SCENE,
     RATE_RANGE,
@@ -22,18 +24,13 @@ from app.ui.controls import (
 from app.ui.line_panel import LinePanel
 from app.ui.widgets import StatusPanel, number_text, set_value
 
-if TYPE_CHECKING:
-    pass  # the base of every input handle, the progress bar's too
-
 PLAYBACK_RATES = (0.1, 10.0)  # playback seconds per wall-clock second
 NO_PLAN = "No plan yet: choose a planner and press **Plan**."
-BATCH_MODE, LINE_MODE = "Batch cell", "Line"  # the Mode buttons' labels
+MODE_LABELS = {BATCH: "Batch cell", LINE: "Line"}  # the Mode buttons
 MODE_NOTES = {
-    BATCH_MODE: "One robot, one batch of cubes known at t = 0: plan it.",
-    LINE_MODE: "A sorting line: a fed stream seen by a camera, one to four robots. Set it up, press **Run line**.",
+    BATCH: "One robot, one batch of cubes known at t = 0: plan it.",
+    LINE: "A sorting line: a fed stream seen by a camera, one to four robots. Set it up, press **Run line**.",
 }
-
-T = TypeVar("T")
 
 
 class ControlPanel(StatusPanel):
@@ -63,8 +60,8 @@ class ControlPanel(StatusPanel):
         def number_box(label: str, value: float, accepted: str, *, visible: bool = True) -> viser.GuiTextHandle:
             return gui.add_text(label, number_text(value), hint=accepted, visible=visible)
 
-        self.mode = gui.add_button_group("Mode", (BATCH_MODE, LINE_MODE))
-        self.mode_note = gui.add_markdown(MODE_NOTES[BATCH_MODE])
+        self.mode = gui.add_button_group("Mode", tuple(MODE_LABELS.values()))
+        self.mode_note = gui.add_markdown(MODE_NOTES[BATCH])
 
         self.cell_folder = gui.add_folder("Cell")
         with self.cell_folder:
@@ -144,10 +141,10 @@ class ControlPanel(StatusPanel):
         self._shown: dict[str, str] = {}  # markdown last sent per element, to send only changes
 
     def show_mode(self, mode: str) -> None:
-        """Show the folders of one mode (BATCH_MODE or LINE_MODE); the playback folder serves both."""
+        """Show the folders of one mode (BATCH or LINE); the playback folder serves both."""
         for folder in self.batch_folders:
-            folder.visible = mode == BATCH_MODE
-        self.line.set_visible(mode == LINE_MODE)
+            folder.visible = mode == BATCH
+        self.line.set_visible(mode == LINE)
         self.set_markdown(self.mode_note, "mode", MODE_NOTES[mode])
 
     # ----------------------------------------------------------------------------------- reading

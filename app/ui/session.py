@@ -29,7 +29,7 @@ from app.program import Program, compile_program, write_program_json, write_traj
 from app.robot import available_robots
 from app.scene import Scene, cell_for, load_scene, random_scene_dict, scene_from_dict
 from app.simulate import Simulation, simulate
-from app.ui.controls import RANDOM_SCENE, LineSettings, PlanSettings, SceneSettings
+from app.ui.controls import BATCH, LINE, RANDOM_SCENE, LineSettings, PlanSettings, SceneSettings
 from app.ui.line_work import LineCell, LineOutcome, load_line_cell, run_line_outcome
 from app.ui.playback import Playback
 from app.ui.scoreboard import CompareRow, compare_rows
@@ -38,7 +38,6 @@ log = logging.getLogger(__name__)
 
 PROGRESS_INTERVAL_S = 0.1  # the page hears about planning progress at most this often
 ALREADY_BUSY = "A plan, comparison or line run is already queued or running: wait for it, or press Cancel."
-BATCH, LINE = "batch", "line"  # the tab's two modes: one batch cell, or a sorting line
 
 
 class Cancelled(Exception):

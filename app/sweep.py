@@ -593,12 +593,18 @@ def summary_table(results: Mapping[str, Any], kpis: Sequence[str] = ("value", "r
 
 
 def failed_rows(results: Mapping[str, Any]) -> list[str]:
-    """One line per failed row: its combination, seed and error."""
-    return [
-        ", ".join(f"{k}={_cell(v)}" for k, v in r["params"].items()) + f", seed {r['seed']}: {r['error']}"
-        for r in results["rows"]
-        if "error" in r
-    ]
+    """One line per combination and error: its combination, the seeds that failed so, and the error (a
+    combination the scene refuses fails the same way for every seed: one line, not one per seed)."""
+    groups: dict[tuple[str, str], list[int]] = {}
+    for r in results["rows"]:
+        if "error" in r:
+            where = ", ".join(f"{k}={_cell(v)}" for k, v in r["params"].items())
+            groups.setdefault((where, r["error"]), []).append(r["seed"])
+    lines = []
+    for (where, error), seeds in groups.items():
+        which = f"seed {seeds[0]}" if len(seeds) == 1 else "seeds " + ", ".join(str(x) for x in seeds)
+        lines.append(f"{where}, {which}: {error}")
+    return lines
 
 
 def write_csv(path: str | Path, results: Mapping[str, Any]) -> None:

@@ -275,3 +275,16 @@ def test_a_ray_that_cannot_be_joined_is_one_line_not_a_traceback(tmp_path, capsy
     code = main(["sweep", "--spec", _write(tmp_path, SPEC), "--engine", "ray", "--address", "auto"])
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1 and "--address auto: cannot join Ray: " in err
+
+
+def test_a_combination_that_fails_the_same_way_for_every_seed_is_one_line():
+    rows = [
+        {"params": {"conveyor.speed": 0.01}, "seed": 1, "error": "too fast a feed"},
+        {"params": {"conveyor.speed": 0.01}, "seed": 2, "error": "too fast a feed"},
+        {"params": {"conveyor.speed": 0.02}, "seed": 1, "kpi": {}},
+        {"params": {"conveyor.speed": 0.02}, "seed": 2, "error": "another reason"},
+    ]
+    assert sweep_mod.failed_rows({"rows": rows}) == [
+        "conveyor.speed=0.01, seeds 1, 2: too fast a feed",
+        "conveyor.speed=0.02, seed 2: another reason",
+    ]

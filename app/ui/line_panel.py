@@ -82,7 +82,11 @@ class LinePanel(StatusPanel):
             self.planner = gui.add_dropdown("Line planner", list(PLANNER_NAMES), initial_value=DEFAULT_PLANNER)
             self.motion = gui.add_dropdown("Motion", [OWN_MOTION, *MOTIONS], initial_value=OWN_MOTION)
             self.compare = gui.add_dropdown("Compare with", comparison_choices(1, POLICIES))
-            self.hindsight = gui.add_checkbox("Hindsight bound", False, hint="exact optimum, up to 40 cubes fed")
+            self.hindsight = gui.add_checkbox(
+                "Hindsight bound",
+                False,
+                hint="the exact clairvoyant optimum: up to 40 cubes fed with one robot, 14 with several",
+            )
             self.run_button = gui.add_button("Run line", color="green", icon=viser.Icon.PLAYER_PLAY)
             self.cancel_button = gui.add_button("Cancel line", color="red", visible=False)
             self.progress = gui.add_progress_bar(0.0, visible=False, animated=True)

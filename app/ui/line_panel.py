@@ -32,7 +32,7 @@ from app.ui.controls import (
     comparison_choices,
 )
 from app.ui.line_board import NO_LINE_RUN
-from app.ui.line_work import LineOutcome
+from app.ui.line_work import LineOutcome, hindsight_limit
 from app.ui.widgets import StatusPanel, number_text, set_value
 
 DEFAULT_DURATION_S = 30.0  # s of feed: a two-robot line runs in about as long on this machine
@@ -85,7 +85,10 @@ class LinePanel(StatusPanel):
             self.hindsight = gui.add_checkbox(
                 "Hindsight bound",
                 False,
-                hint="the exact clairvoyant optimum: up to 40 cubes fed with one robot, 14 with several",
+                hint=(
+                    f"the exact clairvoyant optimum: up to {hindsight_limit(1)} cubes fed with one robot, "
+                    f"{hindsight_limit(2)} with several"
+                ),,
             )
             self.run_button = gui.add_button("Run line", color="green", icon=viser.Icon.PLAYER_PLAY)
             self.cancel_button = gui.add_button("Cancel line", color="red", visible=False)

@@ -88,7 +88,7 @@ class LinePanel(StatusPanel):
                 hint=(
                     f"the exact clairvoyant optimum: up to {hindsight_limit(1)} cubes fed with one robot, "
                     f"{hindsight_limit(2)} with several"
-                ),,
+                ),
             )
             self.run_button = gui.add_button("Run line", color="green", icon=viser.Icon.PLAYER_PLAY)
             self.cancel_button = gui.add_button("Cancel line", color="red", visible=False)

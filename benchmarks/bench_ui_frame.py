@@ -16,53 +16,19 @@ from __future__ import annotations
 
 import argparse
 import json
-import threading
 import time
 from typing import Any
 
-import msgspec
 import numpy as np
-import viser
-from websockets.exceptions import ConnectionClosed
-from websockets.sync.client import connect
 
 from app.ui import start
 from app.ui.app import FRAME_S
 from app.ui.controls import NO_COMPARISON, LineSettings, scene_files
+from app.ui.headless_tab import HeadlessTab
 from app.ui.line_work import load_line_cell, run_line_outcome
 from app.ui.session import LINE
 
 MODELS = ("scara4", "scara4", "gantry4", "scara4")
-
-
-class DrainingTab:
-    """A websocket client speaking viser's protocol that reports a camera and reads everything it is sent."""
-
-    def __init__(self, port: int) -> None:
-        self.ws = connect(f"ws://127.0.0.1:{port}", subprotocols=[f"viser-v{viser.__version__}"], max_size=None)
-        camera = {
-            "type": "ViewerCameraMessage",
-            "wxyz": [1.0, 0.0, 0.0, 0.0],
-            "position": [0.4, -0.6, 0.5],
-            "fov": 1.0,
-            "near": 0.01,
-            "far": 100.0,
-            "image_height": 600,
-            "image_width": 800,
-            "look_at": [0.0, 0.0, 0.0],
-            "up_direction": [0.0, 0.0, 1.0],
-        }
-        self.ws.send(msgspec.msgpack.encode(camera))
-        self.received = 0  # bytes
-        threading.Thread(target=self._drain, daemon=True).start()
-
-    def _drain(self) -> None:
-        try:
-            while True:
-                msg = self.ws.recv()
-                self.received += len(msg)
-        except (ConnectionClosed, OSError):
-            pass
 
 
 def stats(ms: list[float]) -> dict[str, float]:
@@ -100,7 +66,7 @@ def main() -> None:
     planner = start(port=0)
     try:
         before = set(planner.pages())
-        tab = DrainingTab(planner.port)
+        tab = HeadlessTab(planner.port)
         while not set(planner.pages()) - before:
             time.sleep(0.05)
         (cid,) = set(planner.pages()) - before

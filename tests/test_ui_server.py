@@ -15,16 +15,13 @@ import urllib.request
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
-import msgspec
 import pytest
-import viser
-from websockets.exceptions import ConnectionClosed
-from websockets.sync.client import ClientConnection, connect
 
 from app.errors import SceneError
 from app.planning import PLANNER_NAMES, run_planner
 from app.ui import PlannerServer, start
 from app.ui.app import ClientPage, is_loopback_host, network_warning
+from app.ui.headless_tab import HeadlessTab
 
 REPO = Path(__file__).resolve().parent.parent
 # Closing a tab while its page is busy is part of what is tested here; viser warns that the updates still
@@ -56,49 +53,6 @@ def listening_addresses(port: int) -> set[str]:
     return found
 
 
-class FakeTab:
-    """A websocket client speaking viser's protocol: it reports a camera (which is when viser counts a
-    client as connected) and drains whatever the server sends."""
-
-    def __init__(self, port: int) -> None:
-        self.ws: ClientConnection = connect(
-            f"ws://127.0.0.1:{port}", subprotocols=[f"viser-v{viser.__version__}"], max_size=None
-        )
-        camera = {
-            "type": "ViewerCameraMessage",
-            "wxyz": [1.0, 0.0, 0.0, 0.0],
-            "position": [0.4, -0.6, 0.5],
-            "fov": 1.0,
-            "near": 0.01,
-            "far": 100.0,
-            "image_height": 600,
-            "image_width": 800,
-            "look_at": [0.0, 0.0, 0.0],
-            "up_direction": [0.0, 0.0, 1.0],
-        }
-        self.ws.send(msgspec.msgpack.encode(camera))
-        self._reader = threading.Thread(target=self._drain, daemon=True)
-        self._reader.start()
-
-    def _drain(self) -> None:
-        try:
-            while True:
-                self.ws.recv()
-        except (ConnectionClosed, OSError):
-            pass
-
-    def send_update(self, handle: object, value: object) -> None:
-        """What a browser sends when a person types into a box or clicks a button (buttons: value True);
-        nothing stops a client from sending it for a disabled button, or sending a number for a text box."""
-        uuid = handle._impl.uuid  # type: ignore[attr-defined]
-        self.ws.send(
-            msgspec.msgpack.encode({"type": "GuiUpdateMessage", "uuid": uuid, "updates": {"value": value}})
-        )
-
-    def close(self) -> None:
-        self.ws.close()
-
-
 @pytest.fixture
 def planner() -> Iterator[PlannerServer]:
     server = start(port=0)
@@ -106,9 +60,9 @@ def planner() -> Iterator[PlannerServer]:
     server.stop()
 
 
-def open_tab(planner: PlannerServer) -> tuple[FakeTab, ClientPage]:
+def open_tab(planner: PlannerServer) -> tuple[HeadlessTab, ClientPage]:
     before = set(planner.pages())
-    tab = FakeTab(planner.port)
+    tab = HeadlessTab(planner.port)
     wait_for(lambda: set(planner.pages()) - before, what="the page of a new tab")
     (cid,) = set(planner.pages()) - before
     page = planner.pages()[cid]
@@ -117,7 +71,7 @@ def open_tab(planner: PlannerServer) -> tuple[FakeTab, ClientPage]:
     return tab, page
 
 
-def close_tab(tab: FakeTab, page: ClientPage) -> None:
+def close_tab(tab: HeadlessTab, page: ClientPage) -> None:
     """Close a tab once its page has finished what it was asked to do."""
     page.session.when_idle().result(timeout=30)
     tab.close()

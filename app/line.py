@@ -422,13 +422,15 @@ def probe_cubes(scene: Scene) -> list[Cube]:
     return probes
 
 
-def _check_reach(scene: Scene, settings: ProblemSettings, drop_size: float) -> list[tuple[float, float] | None]:
+def _check_reach(
+    scene: Scene, settings: ProblemSettings, drop_size: float, probed: list[Problem] | None = None
+) -> list[tuple[float, float] | None]:
     """Each robot's reach along the belt (m, for the shared zones), refusing a robot of a several-robot
     line that reaches no part of the belt, and a camera downstream of everything every robot can reach.
 
     Probes: cubes of the largest size across the belt, on a problem of their own per robot (so the run's
     tables are built exactly as the hindsight's are). A single robot that reaches none of the feed is no
-    error: its cubes are simply lost.
+    error: its cubes are simply lost. `probed`, if given, receives each robot's probe problem.
     """
     probes = probe_cubes(scene)
     stretches: list[tuple[float, float] | None] = []
@@ -436,6 +438,8 @@ def _check_reach(scene: Scene, settings: ProblemSettings, drop_size: float) -> l
     last_along: float | None = None
     for n, r in enumerate(scene.robots):
         pr = Problem(scene.for_robot(r.id), settings=settings, cubes=probes, drop_size=drop_size)
+        if probed is not None:
+            probed.append(pr)
         poses = reach_poses(pr) if len(scene.robots) > 1 else np.zeros((0, 4))
         stretch = reach_stretch(pr, poses) if len(scene.robots) > 1 else None
         if stretch is None and len(scene.robots) > 1:
@@ -461,11 +465,14 @@ def _check_reach(scene: Scene, settings: ProblemSettings, drop_size: float) -> l
     return stretches
 
 
-def check_layout(scene: Scene, settings: ProblemSettings | None = None) -> None:
+def check_layout(scene: Scene, settings: ProblemSettings | None = None) -> list[Problem]:
     """Refuse, as run_line would before its first cube, a layout the line cannot run (SceneError): a robot
     of several that reaches no belt, bodies that overlap at rest, an arm through another's bin, a camera
-    downstream of every reach. For a caller that shows a layout before running it."""
-    _check_reach(scene, settings or ProblemSettings(), scene.max_cube_size)
+    downstream of every reach. For a caller that shows a layout before running it; returns each robot's
+    problem over the engine's probe cubes (`probe_cubes`), in scene order, for drawing its reach."""
+    probed: list[Problem] = []
+    _check_reach(scene, settings or ProblemSettings(), scene.max_cube_size, probed)
+    return probed
 
 
 def _check_bodies(scene: Scene, reached: list[tuple[Problem, np.ndarray]]) -> None:

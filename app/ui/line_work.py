@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import json
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -19,7 +19,7 @@ import numpy as np
 from app.cell_folder import cell_folder_zip
 from app.errors import SceneError
 from app.layout import line_layout
-from app.line import LineRun, check_layout, hindsight_value, line_programs, line_simulation, probe_cubes, run_line
+from app.line import LineRun, check_layout, hindsight_value, line_programs, line_simulation, run_line
 from app.line_curves import KpiCurves, kpi_curves
 from app.line_report import Hindsight, line_report
 from app.planning import PlannerError
@@ -78,21 +78,18 @@ class LineCell:
     playback: Playback
 
 
-def robot_reach(scene: Scene, settings: ProblemSettings) -> list[tuple[float, float] | None]:
-    """Per robot, the stretch of belt (m from its start) where it can meet a cube: its probes' first and
-    last contacts (the probes are the line engine's own, across the belt at the largest size)."""
-    probes = probe_cubes(scene)
+def robot_reach(scene: Scene, probed: Sequence[Problem]) -> list[tuple[float, float] | None]:
+    """Per robot, the stretch of belt (m from its start) where it can meet a cube: the first and last
+    contacts of its problem over the engine's probe cubes (`app.line.check_layout` builds them)."""
     out: list[tuple[float, float] | None] = []
-    for r in scene.robots:
-        pr = Problem(scene.for_robot(r.id), settings=settings, cubes=probes, drop_size=scene.max_cube_size)
+    for pr in probed:
         along = []
         for i in range(pr.n_cubes):
             if pr.last_depart[i] < 0:
                 continue
             t0, t1 = pr.pickable_interval(i)
-            along += [
-                float(x) for x in scene.conveyor.along(scene.p_world_cube_of(pr.cubes[i], np.array([t0, t1])))
-            ]
+            p_world = scene.p_world_cube_of(pr.cubes[i], np.array([t0, t1]))
+            along += [float(x) for x in scene.conveyor.along(p_world)]
         out.append((min(along), max(along)) if along else None)
     return out
 
@@ -108,11 +105,11 @@ def load_line_cell(settings: LineSettings, files: Mapping[str, Path]) -> LineCel
     refuse is refused now, with the engine's one line), with each robot's reach for drawing."""
     scene = build_line_scene(settings, files)
     problem_settings = ProblemSettings(motion=settings.motion)
-    check_layout(scene, problem_settings)
+    probed = check_layout(scene, problem_settings)
     return LineCell(
         settings=settings,
         scene=scene,
-        reach_m=tuple(robot_reach(scene, problem_settings)),
+        reach_m=tuple(robot_reach(scene, probed)),
         playback=idle_playback(scene),
     )
 

@@ -39,8 +39,12 @@ DEFAULT_DURATION_S = 30.0  # s of feed: a two-robot line runs in about as long o
 ROBOT_COLORS = ("#1f77b4", "#ff7f0e", "#9467bd", "#8c564b")  # r1..r4 in the curves
 LINE_COLOR = "#222222"
 COMPARED_COLOR = "#d62728"
-MATERIAL_COLORS = {"green": "#2ca02c", "blue": "#1f77b4", "red": "#d62728"}
 PLOT_MIN_INTERVAL_S = 0.25  # wall s between two updates of the curves while playing
+
+
+def hex_color(rgb: tuple[float, float, float]) -> str:
+    """'#rrggbb' of a material's colour (the scene's own, as the 3D cubes are drawn in)."""
+    return "#" + "".join(f"{round(255 * c):02x}" for c in rgb)
 
 
 def mix_text(scene: Scene) -> str:
@@ -237,7 +241,7 @@ class LinePanel(StatusPanel):
                 )
             series = [{"label": "t (s)"}, {"label": "total", "stroke": LINE_COLOR, "width": 2}]
             series += [
-                {"label": m, "stroke": MATERIAL_COLORS.get(mat.color, "#7f7f7f"), "width": 1}
+                {"label": m, "stroke": hex_color(mat.rgb), "width": 1}
                 for m, mat in materials.items()
             ]
             if other is not None:

@@ -182,7 +182,7 @@ def _hindsight(run: LineRun) -> Hindsight:
         return Hindsight(refused=str(exc))
 
 
-def _view(run: LineRun, settings: LineSettings, scene_label: str, hindsight: bool) -> LineRunView:
+def _view(run: LineRun, scene_label: str, hindsight: bool) -> LineRunView:
     label = _label(run)
     report = line_report(run, scene=scene_label, hindsight=_hindsight(run) if hindsight else None)
     return LineRunView(label=label, run=run, report=report, curves=kpi_curves(report, label))
@@ -209,12 +209,12 @@ def run_line_outcome(cell: LineCell, status: StatusCallback, files: Mapping[str,
     two = settings.compare != NO_COMPARISON
     main_share = (0.0, 0.45 if two else 0.75)
     run = _one_run(cell.scene, settings, settings.policy, status, main_share)
-    main = _view(run, settings, settings.scene, settings.hindsight)
+    main = _view(run, settings.scene, settings.hindsight)
     other = None
     if two:
         scene, policy = comparison_scene(cell, settings.compare, files)
         other_run = _one_run(scene, settings, policy, status, (0.45, 0.75))
-        other = _view(other_run, settings, settings.scene, settings.hindsight)
+        other = _view(other_run, settings.scene, settings.hindsight)
     sims = {}
     for k, r in enumerate(run.robots):  # a few seconds a robot: the status between them is where Cancel acts
         status(f"simulating robot {r.id}'s trajectory", 0.76 + 0.1 * k / len(run.robots))

@@ -8,10 +8,7 @@ import sys
 import pytest
 
 from app.paths import DEFAULT_SCENE
-
-
-def sortcell(*args, cwd=None):
-    return subprocess.run([sys.executable, "-m", "app", *args], capture_output=True, text=True, cwd=cwd)
+from tests.sortcell_cli import sortcell
 
 
 def test_simulate_prints_the_schedule_of_the_paper_scene(tmp_path):

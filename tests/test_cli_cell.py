@@ -1,26 +1,19 @@
 """`sortcell line` on a several-robot scene: a run folder that verifies, the designer's comparisons, refusals."""
 
 import json
-import subprocess
-import sys
 
 import pytest
 
-from app.paths import REPO_ROOT, SCENES_DIR
+from app.paths import SCENES_DIR
+from tests.sortcell_cli import sortcell
 
 LINE2 = str(SCENES_DIR / "line-2.json")
-
-
-def _sortcell(*args, timeout=600):
-    return subprocess.run(
-        [sys.executable, "-m", "app", *args], capture_output=True, text=True, cwd=REPO_ROOT, timeout=timeout
-    )
 
 
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory):
     out = tmp_path_factory.mktemp("cell") / "run"
-    res = _sortcell("line", "--scene", LINE2, "--count", "20", "--seed", "4", "-o", str(out))
+    res = sortcell("line", "--scene", LINE2, "--count", "20", "--seed", "4", "-o", str(out))
     assert res.returncode == 0, res.stderr
     return out, res.stdout
 
@@ -35,13 +28,13 @@ def test_a_run_folder_holds_one_program_per_robot_and_a_manifest_that_verifies(r
     assert manifest["totals"]["value"] == pytest.approx(sum(p["summary"]["total_value"] for p in programs))
     assert manifest["totals"]["picked"] == sum(len(p["summary"]["picked"]) for p in programs) > 0
     assert "per robot" in stdout and "r2" in stdout
-    res = _sortcell("verify", str(out / "cell.json"))
+    res = sortcell("verify", str(out / "cell.json"))
     assert res.returncode == 0, res.stdout + res.stderr
 
 
 def test_a_program_of_the_run_verifies_alone(run_dir):
     out, _ = run_dir
-    assert _sortcell("verify", str(out / "r2.json")).returncode == 0
+    assert sortcell("verify", str(out / "r2.json")).returncode == 0
 
 
 def test_the_same_program_listed_for_both_robots_fails_verify(run_dir, tmp_path):
@@ -51,19 +44,19 @@ def test_the_same_program_listed_for_both_robots_fails_verify(run_dir, tmp_path)
     for name in ("r1.json", "r2.json"):
         (tmp_path / name).write_text((out / name).read_text())
     (tmp_path / "cell.json").write_text(json.dumps(manifest))
-    res = _sortcell("verify", str(tmp_path / "cell.json"))
+    res = sortcell("verify", str(tmp_path / "cell.json"))
     assert res.returncode == 1 and "Traceback" not in res.stderr
 
 
 def test_compare_policies_prints_one_row_per_policy_on_the_same_stream():
-    res = _sortcell("line", "--scene", LINE2, "--count", "12", "--planner", "greedy", "--compare-policies")
+    res = sortcell("line", "--scene", LINE2, "--count", "12", "--planner", "greedy", "--compare-policies")
     assert res.returncode == 0, res.stderr
     rows = [line.split()[0] for line in res.stdout.splitlines()[2:]]
     assert rows == ["independent", "zones", "coordinated"]
 
 
 def test_compare_robots_gives_the_value_each_added_robot_brings():
-    res = _sortcell("line", "--scene", LINE2, "--count", "12", "--policy", "independent", "--compare-robots")
+    res = sortcell("line", "--scene", LINE2, "--count", "12", "--policy", "independent", "--compare-robots")
     assert res.returncode == 0, res.stderr
     lines = res.stdout.splitlines()
     assert lines[2].split()[0] == "r1" and lines[3].split()[0] == "r1+r2"
@@ -81,23 +74,23 @@ def test_compare_robots_gives_the_value_each_added_robot_brings():
 )
 def test_bad_line_flags_get_one_line_and_exit_2(args, says):
     base = ["line", "--count", "5"] + ([] if "--scene" in args else ["--scene", LINE2])
-    res = _sortcell(*base, *args)
+    res = sortcell(*base, *args)
     assert res.returncode == 2 and says in res.stderr and len(res.stderr.strip().splitlines()) == 1
 
 
 def test_a_file_where_the_run_folder_should_be_is_refused_before_the_run(tmp_path):
     (tmp_path / "run").write_text("x")
-    res = _sortcell("line", "--scene", LINE2, "--count", "5", "-o", str(tmp_path / "run"))
+    res = sortcell("line", "--scene", LINE2, "--count", "5", "-o", str(tmp_path / "run"))
     assert res.returncode == 2 and "is a file" in res.stderr
 
 
 def test_one_robot_of_a_line_runs_alone_and_its_program_verifies(tmp_path):
     out = tmp_path / "r2.json"
-    res = _sortcell(
+    res = sortcell(
         "line", "--scene", LINE2, "--count", "8", "--robots", "r2", "--planner", "greedy", "-o", str(out)
     )
     assert res.returncode == 0, res.stderr
     program = json.loads(out.read_text())
     assert program["scene"]["robot"]["id"] == "r2" and "robots" not in program["scene"]
     assert program["robot"]["base_xyz"] == [0.7, 0.0, 0.0]
-    assert _sortcell("verify", str(out)).returncode == 0
+    assert sortcell("verify", str(out)).returncode == 0

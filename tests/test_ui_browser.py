@@ -19,6 +19,7 @@ from app.paths import DEFAULT_SCENE
 from app.planning import DEFAULT_PLANNER, run_planner
 from app.problem import Problem
 from app.scene import load_scene
+from tests.sortcell_cli import sortcell
 
 pytestmark = pytest.mark.browser
 
@@ -175,9 +176,7 @@ def test_plan_scrub_download_and_verify_in_a_real_browser(server_url: str, tmp_p
             shutil.copyfile(shot, ARTIFACTS / shot.name)
         finally:
             context.close()
-    verify = subprocess.run(
-        [sys.executable, "-m", "app", "verify", str(program)], cwd=REPO, capture_output=True, text=True, timeout=60
-    )
+    verify = sortcell("verify", str(program), timeout=60)
     assert verify.returncode == 0, verify.stdout + verify.stderr
     assert time.monotonic() - t0 < 60
 
@@ -227,11 +226,5 @@ def test_line_mode_runs_two_robots_shows_picks_per_minute_and_its_programs_verif
     with zipfile.ZipFile(archive) as z:
         assert sorted(z.namelist()) == ["cell.json", "r1.json", "r2.json"]
         z.extractall(folder)
-    verify = subprocess.run(
-        [sys.executable, "-m", "app", "verify", str(folder / "cell.json")],
-        cwd=REPO,
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+    verify = sortcell("verify", str(folder / "cell.json"), timeout=120)
     assert verify.returncode == 0, verify.stdout + verify.stderr

@@ -5,8 +5,6 @@ from __future__ import annotations
 import csv
 import io
 import json
-import subprocess
-import sys
 import threading
 import zipfile
 from dataclasses import replace
@@ -18,7 +16,6 @@ import pytest
 from app.line_curves import on_clock, series_csv
 from app.line_report import report_schema_error
 from app.motion import MOTIONS
-from app.paths import REPO_ROOT
 from app.policy import POLICIES
 from app.problem import Problem
 from app.robot import available_robots
@@ -41,6 +38,7 @@ from app.ui.line_work import (
 )
 from app.ui.playback import BELT, CARRIED, IN_BIN, UPSTREAM
 from app.ui.session import LINE, Session
+from tests.sortcell_cli import sortcell
 
 # Two SCARAs on scenes/line-2.json, 15 s of feed, the fast planner; compared with the independent policy.
 LINE2 = LineSettings(
@@ -143,9 +141,8 @@ def test_one_robot_has_no_policy_to_compare_but_can_be_compared_with_nothing():
 # ------------------------------------------------------------------------------------------ the run
 def test_the_page_runs_the_line_that_sortcell_line_runs(outcome: LineOutcome, tmp_path: Path):
     out = tmp_path / "report.json"
-    cmd = [sys.executable, "-m", "app", "line", "--scene", "scenes/line-2.json", "--duration", "15"]
-    cmd += ["--planner", "greedy", "--seed", "1", "--json", str(out)]
-    done = subprocess.run(cmd, cwd=REPO_ROOT, capture_output=True, text=True, timeout=300)
+    args = ["line", "--scene", "scenes/line-2.json", "--duration", "15", "--planner", "greedy", "--seed", "1"]
+    done = sortcell(*args, "--json", str(out), timeout=300)
     assert done.returncode == 0, done.stderr
     cli = json.loads(out.read_text())
     page = outcome.main.report
@@ -335,13 +332,7 @@ def test_the_zip_holds_each_robots_program_and_a_manifest_that_verifies(outcome:
     with zipfile.ZipFile(io.BytesIO(outcome.zip_bytes)) as z:
         assert sorted(z.namelist()) == ["cell.json", "r1.json", "r2.json"]
         z.extractall(tmp_path)
-    done = subprocess.run(
-        [sys.executable, "-m", "app", "verify", str(tmp_path / "cell.json")],
-        cwd=REPO_ROOT,
-        capture_output=True,
-        text=True,
-        timeout=300,
-    )
+    done = sortcell("verify", str(tmp_path / "cell.json"), timeout=300)
     assert done.returncode == 0, done.stdout + done.stderr
     manifest = json.loads((tmp_path / "cell.json").read_text())
     assert manifest["totals"]["value"] == outcome.main.run.value

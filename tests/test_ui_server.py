@@ -71,6 +71,14 @@ def open_tab(planner: PlannerServer) -> tuple[HeadlessTab, ClientPage]:
     return tab, page
 
 
+def open_line_tab(planner: PlannerServer) -> tuple[HeadlessTab, ClientPage]:
+    """A new tab switched to line mode, its first line laid out and drawn."""
+    tab, page = open_tab(planner)
+    page.on_mode("line")
+    page.session.when_idle().result(timeout=60)
+    return tab, page
+
+
 def close_tab(tab: HeadlessTab, page: ClientPage) -> None:
     """Close a tab once its page has finished what it was asked to do."""
     page.session.when_idle().result(timeout=30)
@@ -501,10 +509,8 @@ def test_a_tab_in_line_mode_runs_the_line_while_another_tab_keeps_its_batch_cell
 
 
 def test_a_line_runs_status_stays_in_the_line_folder_when_the_tab_switches_to_batch(planner: PlannerServer):
-    tab, page = open_tab(planner)
+    tab, page = open_line_tab(planner)
     try:
-        page.on_mode("line")
-        page.session.when_idle().result(timeout=60)
         p, lp = page.panel, page.panel.line
         lp.duration.value = "8"
         lp.planner.value = "greedy"
@@ -523,10 +529,8 @@ def test_a_line_runs_status_stays_in_the_line_folder_when_the_tab_switches_to_ba
 
 
 def test_robots_changed_while_another_line_value_is_refused_still_shows_every_robots_model(planner: PlannerServer):
-    tab, page = open_tab(planner)
+    tab, page = open_line_tab(planner)
     try:
-        page.on_mode("line")
-        page.session.when_idle().result(timeout=60)
         lp = page.panel.line
         lp.duration.value = "0"
         lp.n_robots.value = "3"

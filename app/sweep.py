@@ -24,6 +24,7 @@ import json
 import logging
 import math
 import os
+import socket
 import statistics
 import time
 from collections.abc import Callable, Generator, Mapping, Sequence
@@ -45,6 +46,7 @@ ENGINES = ("local", "ray")
 WRITE_EVERY_S = 1.0  # results are rewritten at most this often while rows finish (and at the end)
 DEFAULT_PLOT_KPI = "value_per_min"
 RAY_INSTALL = "pip install -e '.[ray]'"
+RAY_CONNECT_TIMEOUT_S = 5.0  # a head node answers at once; ray.init itself waits minutes on a silent address
 
 
 class SweepError(SortCellError):
@@ -339,6 +341,35 @@ def require_ray() -> Any:
     return ray
 
 
+def ray_host_port(address: str) -> tuple[str, int] | None:
+    """(host, port) of an explicit Ray address ("10.0.0.5:6379", "ray://head:10001"); None for "auto"/"local"."""
+    rest = address.split("://", 1)[1] if "://" in address else address
+    host, sep, port = rest.rpartition(":")
+    if not sep or not port.isdigit():
+        return None
+    return host.strip("[]"), int(port)
+
+
+def check_ray_address(address: str, timeout_s: float = RAY_CONNECT_TIMEOUT_S) -> None:
+    """SweepError unless something accepts a TCP connection at an explicit address.
+
+    ray.init blames token authentication on a closed port and waits minutes on a silent host, so the
+    sweep asks first and says what it found.
+    """
+    host_port = ray_host_port(address)
+    if host_port is None:
+        return
+    host, port = host_port
+    try:
+        with socket.create_connection((host, port), timeout=timeout_s):
+            pass
+    except TimeoutError:
+        raise SweepError(f"--address {address}: no answer from {host}:{port} within {timeout_s:g} s") from None
+    except OSError as exc:
+        reason = exc.strerror or type(exc).__name__
+        raise SweepError(f"--address {address}: nothing answers at {host}:{port} ({reason})") from None
+
+
 def run_tasks(
     todo: Sequence[Mapping[str, Any]], options: SweepOptions
 ) -> Generator[tuple[int, dict[str, Any]], None, None]:
@@ -385,6 +416,8 @@ def _run_ray(
 ) -> Generator[tuple[int, dict[str, Any]], None, None]:
     ray = require_ray()
     started = not ray.is_initialized()
+    if started and options.address is not None:
+        check_ray_address(options.address)
     try:
         if started and options.address is not None:
             ray.init(address=options.address, log_to_driver=False, logging_level=logging.WARNING)

@@ -4,6 +4,7 @@ import copy
 import json
 import math
 import os
+import socket
 
 import jsonschema
 import pytest
@@ -275,6 +276,31 @@ def test_a_ray_that_cannot_be_joined_is_one_line_not_a_traceback(tmp_path, capsy
     code = main(["sweep", "--spec", _write(tmp_path, SPEC), "--engine", "ray", "--address", "auto"])
     err = capsys.readouterr().err
     assert code == 2 and err.count("\n") == 1 and "--address auto: cannot join Ray: " in err
+
+
+def test_an_address_where_nothing_listens_is_named_before_ray_is_asked(tmp_path, capsys):
+    with socket.socket() as probe:  # a port that was free a moment ago: nothing listens there now
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    code = main(["sweep", "--spec", _write(tmp_path, SPEC), "--engine", "ray", "--address", f"127.0.0.1:{port}"])
+    err = capsys.readouterr().err
+    assert code == 2 and err.count("\n") == 1
+    assert f"--address 127.0.0.1:{port}: nothing answers at 127.0.0.1:{port} (Connection refused)" in err
+
+
+@pytest.mark.parametrize(
+    ("address", "host_port"),
+    [
+        ("10.0.0.5:6379", ("10.0.0.5", 6379)),
+        ("ray://head.example:10001", ("head.example", 10001)),
+        ("[::1]:6379", ("::1", 6379)),
+        ("auto", None),
+        ("local", None),
+        ("head:port", None),
+    ],
+)
+def test_only_an_explicit_host_and_port_is_checked_before_ray(address, host_port):
+    assert sweep_mod.ray_host_port(address) == host_port
 
 
 def test_a_combination_that_fails_the_same_way_for_every_seed_is_one_line():

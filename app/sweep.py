@@ -415,9 +415,9 @@ def _run_ray(
     todo: Sequence[Mapping[str, Any]], options: SweepOptions
 ) -> Generator[tuple[int, dict[str, Any]], None, None]:
     ray = require_ray()
-    started = not ray.is_initialized()
-    if started and options.address is not None:
+    if options.address is not None:
         check_ray_address(options.address)
+    started = not ray.is_initialized()
     try:
         if started and options.address is not None:
             ray.init(address=options.address, log_to_driver=False, logging_level=logging.WARNING)

@@ -32,6 +32,12 @@ TOOL_DOWN_WORLD = np.array([0.0, 0.0, -1.0])
 # least recently used first out, so memory stays bounded (about 30 MB) over a run of any length.
 IK_MEMO_SIZE = 100_000
 _IK_MEMO: OrderedDict[tuple[object, ...], np.ndarray | None] = OrderedDict()
+# Walked paths (`ik_along`) by (model, start index, every target in the base frame) -> (first, reachable
+# joints): a line's programs rebuild every cube's path the run already walked, a hundred IK lookups each.
+# Bounded by the bytes of the joints held, least recently used first out.
+PATH_MEMO_BYTES = 64 * 2**20
+_PATH_MEMO: OrderedDict[tuple[object, ...], tuple[int, np.ndarray]] = OrderedDict()
+_path_memo_bytes = 0
 
 
 class Kinematics:
@@ -68,12 +74,15 @@ class Kinematics:
         (or to home).
         """
         p_world_tool = np.asarray(p_world_tool, dtype=float)
-        if p_world_tool.shape != (3,) or not np.all(np.isfinite(p_world_tool)):
+        if p_world_tool.shape != (3,) or not np.isfinite(p_world_tool).all():
             raise ValueError(f"p_world_tool must be 3 finite numbers, got {p_world_tool!r}")
         p_base = self._R_base_world @ (p_world_tool - self._p_world_base)
         # Two robots of one model meet the same targets in their own base frames (a line's robots along
         # one belt see each cube on the same line, shifted): solve each (target, seed) once for all.
-        key = (self._model_key, *np.round(p_base, 9), *(() if q_seed is None else np.round(q_seed, 9)))
+        # The key is plain floats (ndarray.round + tolist): a memo hit is most calls, and numpy's scalar
+        # round trips cost more than the lookup.
+        seed_key = () if q_seed is None else np.asarray(q_seed, dtype=float).round(9).tolist()
+        key = (self._model_key, *p_base.round(9).tolist(), *seed_key)
         if key in _IK_MEMO:
             _IK_MEMO.move_to_end(key)
             hit = _IK_MEMO[key]
@@ -172,6 +181,62 @@ class Kinematics:
             if n >= IK_STALL_AFTER and errors[-1] > 0.25 * errors[-1 - IK_STALL_WINDOW]:  # squared: halved
                 return None
         return None
+
+    def ik_along(self, p_world_tool: np.ndarray, k_start: int) -> np.ndarray:
+        """IK along points (K, 3) m, walking out from index `k_start` with warm starts until IK fails.
+
+        Returns (K, 4) joints, NaN outside the reachable run around k_start (all NaN when nothing around
+        it is reachable). The reachable set along a straight line through the workspace is one interval;
+        the walk finds it with one failure per end. A path walked before (same model, same targets in the
+        base frame, same start) is answered from memory: every IK of its walk would be a memo hit.
+        """
+        global _path_memo_bytes
+        points = np.asarray(p_world_tool, dtype=float)
+        if points.ndim != 2 or points.shape[1] != 3 or not 0 <= k_start < len(points):
+            raise ValueError(f"points must be (K, 3) with 0 <= k_start < K, got {points.shape} and {k_start}")
+        p_base = ((points - self._p_world_base) @ self._R_base_world.T).round(9)
+        key = (self._model_key, k_start, p_base.tobytes())
+        q = np.full((len(points), 4), np.nan)
+        if key in _PATH_MEMO:
+            _PATH_MEMO.move_to_end(key)
+            first, q_reach = _PATH_MEMO[key]
+            q[first : first + len(q_reach)] = q_reach
+            return q
+        first, last = self._walk(points, k_start, q)
+        q_reach = q[first : last + 1].copy()
+        _PATH_MEMO[key] = (first, q_reach)
+        _path_memo_bytes += q_reach.nbytes
+        while _path_memo_bytes > PATH_MEMO_BYTES and _PATH_MEMO:
+            _path_memo_bytes -= _PATH_MEMO.popitem(last=False)[1][1].nbytes
+        return q
+
+    def _walk(self, points: np.ndarray, k_start: int, q: np.ndarray) -> tuple[int, int]:
+        """Fill q with the reachable run around k_start; its (first, last), or (0, -1) if there is none."""
+        q0 = self.ik(points[k_start])
+        if q0 is None:
+            # The closest point may be inside an inner hole of the workspace: look along the whole line.
+            for k in range(0, len(points), 5):
+                q0 = self.ik(points[k])
+                if q0 is not None:
+                    k_start = k
+                    break
+            else:
+                return 0, -1
+        q[k_start] = q0
+        last = k_start
+        for k in range(k_start + 1, len(points)):
+            # Warm start from the last pose extrapolated one step: IK then converges in one step, not two.
+            qk = self.ik(points[k], 2 * q[k - 1] - q[k - 2] if k - 2 >= k_start else q[k - 1])
+            if qk is None:
+                break
+            q[k], last = qk, k
+        first = k_start
+        for k in range(k_start - 1, -1, -1):
+            qk = self.ik(points[k], 2 * q[k + 1] - q[k + 2] if k + 2 <= k_start else q[k + 1])
+            if qk is None:
+                break
+            q[k], first = qk, k
+        return first, last
 
     def ik_path(self, p_world_tool: np.ndarray, q_start: np.ndarray | None = None) -> np.ndarray:
         """IK along a densely sampled path (N, 3) m, each point warm-started from the last.

@@ -103,42 +103,6 @@ def _steps(duration: float, dt: float, what: str) -> int:
     return n
 
 
-def reach_interval(kin: Kinematics, points: np.ndarray, k_start: int) -> tuple[np.ndarray, int, int]:
-    """IK along points (K, 3) m, walking out from index `k_start` with warm starts until IK fails.
-
-    Returns (q (K, 4) with NaN outside, first, last) where [first, last] is the reachable run around
-    k_start; (first, last) = (0, -1) when nothing around it is reachable. The reachable set along a
-    straight line through the workspace is one interval; the walk finds it with one failure per end.
-    """
-    K = len(points)
-    q = np.full((K, 4), np.nan)
-    q0 = kin.ik(points[k_start])
-    if q0 is None:
-        # The closest point may be inside an inner hole of the workspace: look along the whole line.
-        for k in range(0, K, 5):
-            q0 = kin.ik(points[k])
-            if q0 is not None:
-                k_start = k
-                break
-        else:
-            return q, 0, -1
-    q[k_start] = q0
-    last = k_start
-    for k in range(k_start + 1, K):
-        # Warm start from the last pose extrapolated one step: IK then converges in one step, not two.
-        qk = kin.ik(points[k], 2 * q[k - 1] - q[k - 2] if k - 2 >= k_start else q[k - 1])
-        if qk is None:
-            break
-        q[k], last = qk, k
-    first = k_start
-    for k in range(k_start - 1, -1, -1):
-        qk = kin.ik(points[k], 2 * q[k + 1] - q[k + 2] if k + 2 <= k_start else q[k + 1])
-        if qk is None:
-            break
-        q[k], first = qk, k
-    return q, first, last
-
-
 @dataclass(frozen=True, kw_only=True)
 class Start:
     """The state a plan starts from: where the arm is (HOME or bin + 1) and when it is free (s).
@@ -368,8 +332,8 @@ class Problem:
             last_on = k_leave - k0 + 1
             base_xy = self.scene.robot.base_xyz[:2]
             k_near = int(np.argmin(np.linalg.norm(top[: max(last_on, 1), :2] - base_xy, axis=1)))
-            q_contact[:n], _, _ = reach_interval(self.kin, top, k_near)
-            q_above[:n], _, _ = reach_interval(self.kin, top + h, k_near)
+            q_contact[:n] = self.kin.ik_along(top, k_near)
+            q_above[:n] = self.kin.ik_along(top + h, k_near)
         ok = ~np.isnan(q_contact[:, 0]) & ~np.isnan(q_above[:, 0])
         ok &= self._tracking_within_limits(q_contact[None], q_above[None])[0]
         # A contact at k needs every pose from the start of the descent to the end of the lift.

@@ -119,3 +119,69 @@ def test_ik_rejects_a_nan_target():
     kin = Kinematics(load_robot("arm4"), np.zeros(3), 0.0)
     with pytest.raises(ValueError, match="finite"):
         kin.ik(np.array([np.nan, 0.2, 0.05]))
+
+
+def _fresh_memos(monkeypatch):
+    """Empty IK and path memos, so a walk is solved by placo, not answered from an earlier test."""
+    from collections import OrderedDict
+
+    import app.kinematics as kinematics
+
+    monkeypatch.setattr(kinematics, "_IK_MEMO", OrderedDict())
+    monkeypatch.setattr(kinematics, "_PATH_MEMO", OrderedDict())
+    monkeypatch.setattr(kinematics, "_path_memo_bytes", 0)
+    return kinematics
+
+
+def _line_through_reach(base: np.ndarray, yaw: float, n: int = 400) -> np.ndarray:
+    """A straight line in the base's own frame from y = -0.6 to 0.6 m at x = 0.25, z = 0.03, in the world."""
+    y = np.linspace(-0.6, 0.6, n)
+    local = np.stack([np.full(n, 0.25), y, np.full(n, 0.03)], axis=1)
+    c, s = np.cos(yaw), np.sin(yaw)
+    return local @ np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]]) + base
+
+
+def test_a_walk_along_a_line_is_the_reachable_interval_that_fk_confirms_and_no_further(monkeypatch):
+    kinematics = _fresh_memos(monkeypatch)
+    kin = Kinematics(load_robot("scara4"), np.zeros(3), 0.0)
+    points = _line_through_reach(np.zeros(3), 0.0)
+    q = kin.ik_along(points, 200)
+    ok = np.flatnonzero(~np.isnan(q[:, 0]))
+    first, last = int(ok[0]), int(ok[-1])
+    assert 0 < first and last < len(points) - 1 and len(ok) == last - first + 1  # one interval, ends inside
+    for k in ok:
+        assert np.linalg.norm(kin.fk(q[k])[:3, 3] - points[k]) < 1e-6
+    fresh = Kinematics(load_robot("scara4"), np.zeros(3), 0.0)
+    kinematics._IK_MEMO.clear()
+    # One step past each end is out of reach from any of the geometric seeds (|p| > 0.40 m).
+    assert np.linalg.norm(points[first - 1, :2]) > 0.40 and fresh.ik(points[first - 1]) is None
+    assert np.linalg.norm(points[last + 1, :2]) > 0.40 and fresh.ik(points[last + 1]) is None
+
+
+def test_a_second_robot_of_the_model_walking_the_same_line_in_its_frame_gets_the_same_joints(monkeypatch):
+    kinematics = _fresh_memos(monkeypatch)
+    robot = load_robot("scara4")
+    first = Kinematics(robot, np.zeros(3), 0.0).ik_along(_line_through_reach(np.zeros(3), 0.0), 200)
+    assert len(kinematics._PATH_MEMO) == 1
+    base, yaw = np.array([1.3, -0.4, 0.0]), 0.9
+    moved = Kinematics(robot, base, yaw)
+    points = _line_through_reach(base, yaw)
+    again = moved.ik_along(points, 200)
+    assert len(kinematics._PATH_MEMO) == 1, "the moved robot's walk was answered from memory"
+    np.testing.assert_allclose(again, first, atol=1e-9, equal_nan=True)
+    for k in np.flatnonzero(~np.isnan(again[:, 0])):
+        assert np.linalg.norm(moved.fk(again[k])[:3, 3] - points[k]) < 1e-6  # in the moved robot's world
+    kinematics._PATH_MEMO.clear()
+    kinematics._IK_MEMO.clear()
+    np.testing.assert_allclose(moved.ik_along(points, 200), again, atol=1e-9, equal_nan=True)  # placo again
+
+
+def test_the_path_memory_holds_no_more_joints_than_its_budget(monkeypatch):
+    kinematics = _fresh_memos(monkeypatch)
+    monkeypatch.setattr(kinematics, "PATH_MEMO_BYTES", 10_000)  # about three walks of 200 points
+    kin = Kinematics(load_robot("scara4"), np.zeros(3), 0.0)
+    for n in range(8):
+        kin.ik_along(_line_through_reach(np.array([0.0, 0.0, 0.002 * n]), 0.0, n=200), 100)
+        held = sum(q.nbytes for _, q in kinematics._PATH_MEMO.values())
+        assert held == kinematics._path_memo_bytes <= 10_000
+    assert 1 <= len(kinematics._PATH_MEMO) < 8

@@ -148,7 +148,7 @@ def test_a_walk_along_a_line_is_the_reachable_interval_that_fk_confirms_and_no_f
     q = kin.ik_along(points, 200)
     ok = np.flatnonzero(~np.isnan(q[:, 0]))
     first, last = int(ok[0]), int(ok[-1])
-    assert 0 < first and last < len(points) - 1 and len(ok) == last - first + 1  # one interval, ends inside
+    assert first > 0 and last < len(points) - 1 and len(ok) == last - first + 1  # one interval, ends inside
     for k in ok:
         assert np.linalg.norm(kin.fk(q[k])[:3, 3] - points[k]) < 1e-6
     fresh = Kinematics(load_robot("scara4"), np.zeros(3), 0.0)

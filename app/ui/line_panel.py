@@ -240,10 +240,7 @@ class LinePanel(StatusPanel):
                     aspect=1.6,
                 )
             series = [{"label": "t (s)"}, {"label": "total", "stroke": LINE_COLOR, "width": 2}]
-            series += [
-                {"label": m, "stroke": hex_color(mat.rgb), "width": 1}
-                for m, mat in materials.items()
-            ]
+            series += [{"label": m, "stroke": hex_color(mat.rgb), "width": 1} for m, mat in materials.items()]
             if other is not None:
                 series.append(
                     {

@@ -1,5 +1,5 @@
 """Entry point for `python -m app`."""
 
-from app.cli import main
+from app.cli.main import main
 
 raise SystemExit(main())

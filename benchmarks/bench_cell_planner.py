@@ -4,7 +4,7 @@ brings over robots planning independently, upstream first.
 
 Instances: the scara4 of scenes/scara.json and a copy shifted downstream along the belt (its bins with it;
 0.45 m: its reach starts about where the first one's ends, 0.3 m: they overlap by about 0.1 m), over the same
-random cubes (app.scene.random_scene_dict on the first), one Problem per robot. Run:
+random cubes (app.world.scene.random_scene_dict on the first), one Problem per robot. Run:
 
     .venv/bin/python benchmarks/bench_cell_planner.py [--small 20] [--large 12] [--seeds 4]
 """
@@ -22,8 +22,8 @@ from tqdm import tqdm
 from app.paths import SCENES_DIR
 from app.planning import run_planner
 from app.planning.cell import LINE_OPTIONS, CellGAOptions, CellPlan, independent_plan, plan_cell, solve_cell_exact
-from app.problem import Problem
-from app.scene import load_scene, random_scene_dict, scene_from_dict
+from app.planning.problem import Problem
+from app.world.scene import load_scene, random_scene_dict, scene_from_dict
 
 SHIFTS = (0.45, 0.3)  # m: adjacent reaches, overlapping reaches
 

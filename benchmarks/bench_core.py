@@ -13,9 +13,9 @@ import time
 import numpy as np
 
 from app.paths import DEFAULT_SCENE
-from app.problem import Problem
-from app.scene import load_scene
-from app.simulate import simulate
+from app.planning.problem import Problem
+from app.planning.schedule import simulate
+from app.world.scene import load_scene
 
 
 def _median_s(fn, repeat: int) -> float:

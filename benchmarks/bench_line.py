@@ -6,7 +6,7 @@ Measured side by side in one process (the machine is shared; these are not tests
 1. simulated time / wall time of a run of scenes/line.json for every planner (goal >= 50x for ga);
 2. replan wall times on line.json with the camera moved upstream (so that more cubes are known), over
    the replans with 15-25 and 30-50 known cubes (goals: p99 <= 20 ms and <= 50 ms): the known count
-   of each replan is recorded by wrapping app.line's planner call (the run itself is unchanged);
+   of each replan is recorded by wrapping app.line.engine's planner call (the run itself is unchanged);
 3. online / hindsight value of every planner over finite streams of 40 cubes (goal >= 0.97 for ga): the
    hindsight optimum (every cube known at t = 0, exact) is solved once per stream;
 4. the GA's ratio to exact from arbitrary start states (a random source and free time) over 20 known
@@ -25,14 +25,14 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-import app.line as line_mod
-from app.feed import stream
-from app.line import hindsight_value, run_line
+import app.line.engine as line_mod
+from app.experiments.report import columns
+from app.line.engine import hindsight_value, run_line
 from app.paths import SCENES_DIR
 from app.planning import DEFAULT_PLANNER, PLANNER_NAMES, PlannerError, run_planner
-from app.problem import Problem, Start
-from app.report import columns
-from app.scene import Scene, scene_from_dict
+from app.planning.problem import Problem, Start
+from app.world.feed import stream
+from app.world.scene import Scene, scene_from_dict
 
 LINE = json.loads((SCENES_DIR / "line.json").read_text())
 GOALS = {"speed": 50.0, "p99_20": 20.0, "p99_40": 50.0, "hindsight": 0.97, "ga_exact": 0.995}
@@ -47,7 +47,7 @@ def _scene(lead_m: float = 0.0) -> Scene:
 
 
 class _KnownCounter:
-    """Records how many cubes each replan of a run was given (wraps the planner call app.line makes)."""
+    """Records how many cubes each replan of a run was given (wraps the planner call app.line.engine makes)."""
 
     def __init__(self) -> None:
         self.known: list[int] = []

@@ -24,12 +24,12 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from app.line import hindsight_value, run_line
+from app.experiments.report import columns
+from app.line.engine import hindsight_value, run_line
+from app.line.policy import POLICIES
 from app.paths import SCENES_DIR
 from app.planning import PlannerError
-from app.policy import POLICIES
-from app.report import columns
-from app.scene import Scene, scene_from_dict
+from app.world.scene import Scene, scene_from_dict
 
 LINE2 = json.loads((SCENES_DIR / "line-2.json").read_text())
 GOALS = {"gain": 1.02, "p99_40": 50.0, "speed": 20.0}

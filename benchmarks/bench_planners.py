@@ -13,10 +13,10 @@ import json
 
 from tqdm import tqdm
 
-from app.experiment import run_comparison, summarise
+from app.experiments.compare import run_comparison, summarise
+from app.experiments.report import summary_table
 from app.planning import PLANNER_NAMES
-from app.report import summary_table
-from app.scene import random_scene_dict, scene_from_dict
+from app.world.scene import random_scene_dict, scene_from_dict
 
 PAPER = {"ga-paper": 10.6, "sequential": 8.0}  # the paper's own GA and its sequential baseline
 

@@ -4,7 +4,7 @@ Run: .venv/bin/python benchmarks/bench_robots.py [--repeat N] [--seeds N]
 
 Prints two markdown tables (the README's):
 
-1. precompute: for every robot of robots/ and both profiles (`app.motion.MOTIONS`), the wall time of
+1. precompute: for every robot of robots/ and both profiles (`app.world.motion.MOTIONS`), the wall time of
    building the planning tables (`Problem`) of the robot's own nine-cube cell (scenes/paper.json,
    scara.json, gantry.json) and of random 20-cube scenes of that cell (`sortcell scene --robot R`, seeds
    0..N-1). Median wall and CPU time of `--repeat` builds; the two profiles are built in turn within each
@@ -26,12 +26,12 @@ import time
 
 import numpy as np
 
-from app.catalog import DENSE_CUBES, DENSE_SPACING, robot_figures
-from app.motion import MOTIONS
+from app.experiments.catalog import DENSE_CUBES, DENSE_SPACING, robot_figures
 from app.planning import DEFAULT_PLANNER, run_planner
-from app.problem import Problem, ProblemSettings
-from app.robot import available_robots, load_robot
-from app.scene import Scene, cell_for, load_scene, random_scene_dict, scene_from_dict
+from app.planning.problem import Problem, ProblemSettings
+from app.world.motion import MOTIONS
+from app.world.robot import available_robots, load_robot
+from app.world.scene import Scene, cell_for, load_scene, random_scene_dict, scene_from_dict
 
 RANDOM_CUBES = 20
 PRECOMPUTE_TARGET_S = 0.5  # the bound per scene

@@ -20,9 +20,9 @@ import resource
 import statistics
 import time
 
-from app.paths import REPO_ROOT
-from app.report import columns
-from app.sweep import SweepOptions, run_sweep, spec_from_dict
+from app.experiments.report import columns
+from app.experiments.sweep import SweepOptions, run_sweep, spec_from_dict
+from app.paths import DATA_ROOT
 
 
 def main() -> None:
@@ -40,7 +40,7 @@ def main() -> None:
         "seeds": list(range(1, args.seeds + 1)),
         "grid": {"planner": [args.planner], "conveyor.speed": [0.03, 0.05], "feed.rate_per_s": [0.5, 1.0]},
     }
-    spec = spec_from_dict(data, source="bench", relative_to=REPO_ROOT)
+    spec = spec_from_dict(data, source="bench", relative_to=DATA_ROOT)
     engines = [("local, 1 worker", SweepOptions(workers=1)), ("local, 2 workers", SweepOptions(workers=2))]
     ray_start = None
     try:

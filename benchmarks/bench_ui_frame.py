@@ -4,7 +4,7 @@ Run: .venv/bin/python benchmarks/bench_ui_frame.py [--frames 250] [--duration 60
 
 A real planner server (viser, 127.0.0.1) with one connected websocket client that drains what it is
 sent (a browser tab without the rendering); its page plays a line run of four robots (scenes/line-3.json
-laid out with scara4, scara4, gantry4, scara4 by app.layout, fed 8 cubes/s) with about 150 cubes on show.
+laid out with scara4, scara4, gantry4, scara4 by app.line.layout, fed 8 cubes/s) with about 150 cubes on show.
 Each frame is the page's `render(t)`: every arm's joints (ViserUrdf), every cube's pose, the KPI readout and the
 curves, as the playback loop calls it 25 times a second (app.ui.app.FRAME_S = 40 ms). Reported: median
 and p95 wall ms of a frame and of its 3D update alone (alternate frames, each at a new time), the cube

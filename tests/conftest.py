@@ -8,8 +8,8 @@ import os
 import pytest
 
 from app.paths import DEFAULT_SCENE
-from app.problem import Problem
-from app.scene import Scene, cell_for, load_scene, random_scene_dict, scene_from_dict
+from app.planning.problem import Problem
+from app.world.scene import Scene, cell_for, load_scene, random_scene_dict, scene_from_dict
 
 ROBOTS = ("arm4", "scara4", "gantry4")
 
@@ -22,7 +22,7 @@ def _table_mutant() -> str:
     mutants share the cache, which is what makes a run of the planners' mutants fast.
     """
     mutant = os.environ.get("MUTANT_UNDER_TEST", "")
-    return mutant if mutant.startswith("app.problem.") else ""
+    return mutant if mutant.startswith("app.planning.problem.") else ""
 
 
 def random_problem(seed: int, n_cubes: int = 9, robot: str = "arm4") -> Problem:

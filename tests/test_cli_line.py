@@ -6,13 +6,13 @@ import json
 import jsonschema
 import pytest
 
-from app.cli import main
-from app.paths import REPO_ROOT, SCENES_DIR
-from app.verify import verify_file
+from app.cli.main import main
+from app.paths import DATA_ROOT, SCENES_DIR
+from app.verify.program import verify_file
 
 LINE_SCENE = str(SCENES_DIR / "line.json")
 PAPER_SCENE = str(SCENES_DIR / "paper.json")
-SCHEMA = json.loads((REPO_ROOT / "app" / "schemas" / "line-report.schema.json").read_text())
+SCHEMA = json.loads((DATA_ROOT / "app" / "schemas" / "line-report.schema.json").read_text())
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 

@@ -8,7 +8,8 @@ import pytest
 import trimesh
 import yourdfpy
 
-from app.collision import (
+from app.paths import ROBOTS_DIR
+from app.world.collision import (
     CLEARANCE_M,
     Body,
     CollisionError,
@@ -17,7 +18,6 @@ from app.collision import (
     distance_to_box,
     min_distance,
 )
-from app.paths import ROBOTS_DIR
 
 SCARA = ROBOTS_DIR / "scara4" / "robot.urdf"
 # scara4's URDF, written out: link1 225 mm, link2 175 mm, its tip cylinder radius 30 mm (z 0.255 to 0.355 m

@@ -6,8 +6,8 @@ import statistics
 
 import pytest
 
-from app.experiment import run_comparison, summarise, t95
-from app.scene import random_scene_dict, scene_from_dict
+from app.experiments.compare import run_comparison, summarise, t95
+from app.world.scene import random_scene_dict, scene_from_dict
 
 
 @pytest.mark.parametrize("df, quantile", [(1, 12.706), (2, 4.303), (4, 2.776), (30, 2.042), (100, 1.984)])

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from app.errors import SceneError
-from app.feed import arrival_time, cube_dict, detect_time, stream
 from app.paths import SCENES_DIR
-from app.scene import load_scene, scene_from_dict
+from app.world.feed import arrival_time, cube_dict, detect_time, stream
+from app.world.scene import load_scene, scene_from_dict
 
 LINE = json.loads((SCENES_DIR / "line.json").read_text())
 

@@ -11,9 +11,9 @@ import sys
 import numpy as np
 import pytest
 
-from app.fileio import OutputPathError, check_output_path, current_umask, write_atomic, write_json_atomic
-from app.program import ProgramError, compile_program, write_trajectory_csv
-from app.simulate import simulate
+from app.io.files import OutputPathError, check_output_path, current_umask, write_atomic, write_json_atomic
+from app.planning.schedule import simulate
+from app.programs.format import ProgramError, compile_program, write_trajectory_csv
 from tests.conftest import paper_problem
 
 PLANNER = {"name": "sequential", "seed": None, "params": {}, "plan_time_s": 0.0}

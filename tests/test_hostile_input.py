@@ -30,16 +30,16 @@ import pytest
 from hypothesis import HealthCheck, event, given, note, settings
 from hypothesis import strategies as st
 
-from app.cli import main
+from app.cli.main import main
 from app.errors import RobotError, SceneError
-from app.jsonio import read_json, schema_error
+from app.io.strict_json import read_json, schema_error
 from app.paths import DEFAULT_SCENE, ROBOTS_DIR
-from app.program import SCHEMA_PATH as PROGRAM_SCHEMA
-from app.program import ProgramError, compile_program, load_program, write_program_json
-from app.robot import load_robot
-from app.scene import SCHEMA_PATH as SCENE_SCHEMA
-from app.scene import load_scene
-from app.simulate import simulate
+from app.planning.schedule import simulate
+from app.programs.format import SCHEMA_PATH as PROGRAM_SCHEMA
+from app.programs.format import ProgramError, compile_program, load_program, write_program_json
+from app.world.robot import load_robot
+from app.world.scene import SCHEMA_PATH as SCENE_SCHEMA
+from app.world.scene import load_scene
 from tests.conftest import paper_problem
 
 PAPER = json.loads(DEFAULT_SCENE.read_text())
@@ -487,7 +487,7 @@ def test_a_bad_number_under_an_odd_key_is_named_on_one_line(tmp_path):
 
 
 def test_a_file_past_the_size_limit_is_refused_without_reading_it_all(tmp_path, monkeypatch):
-    monkeypatch.setattr("app.jsonio.MAX_FILE_BYTES", 2**20)  # 1 MB, so the test stays small
+    monkeypatch.setattr("app.io.strict_json.MAX_FILE_BYTES", 2**20)  # 1 MB, so the test stays small
     big = tmp_path / "big.json"
     big.write_text(" " * 2**20 + "{}")
     for path in (Path("/dev/zero"), big):

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 import yourdfpy
 
-from app.kinematics import Kinematics
-from app.robot import load_robot
-from app.scene import cell_for, load_scene
+from app.world.kinematics import Kinematics
+from app.world.robot import load_robot
+from app.world.scene import cell_for, load_scene
 from tests.conftest import ROBOTS
 
 
@@ -125,7 +125,7 @@ def _fresh_memos(monkeypatch):
     """Empty IK and path memos, so a walk is solved by placo, not answered from an earlier test."""
     from collections import OrderedDict
 
-    import app.kinematics as kinematics
+    import app.world.kinematics as kinematics
 
     monkeypatch.setattr(kinematics, "_IK_MEMO", OrderedDict())
     monkeypatch.setattr(kinematics, "_PATH_MEMO", OrderedDict())

@@ -1,4 +1,4 @@
-"""A line's layout from controls (app.layout): what it keeps, where it places robots, what it refuses."""
+"""A line's layout from controls (app.line.layout): what it keeps, where it places robots, what it refuses."""
 
 from __future__ import annotations
 
@@ -12,12 +12,12 @@ import numpy as np
 import pytest
 
 from app.errors import SceneError
-from app.interlock import reach_poses, reach_stretch
-from app.layout import LAYOUT_RANGES, camera_range, line_layout
-from app.line import probe_cubes, run_line
+from app.line.engine import probe_cubes, run_line
+from app.line.interlock import reach_poses, reach_stretch
+from app.line.layout import LAYOUT_RANGES, camera_range, line_layout
 from app.paths import SCENES_DIR
-from app.problem import Problem, ProblemSettings
-from app.scene import scene_from_dict
+from app.planning.problem import Problem, ProblemSettings
+from app.world.scene import scene_from_dict
 
 
 @cache
@@ -43,8 +43,8 @@ def layout(models: tuple[str, ...]) -> dict[str, Any]:
 
 @cache
 def spans(models: tuple[str, ...]) -> tuple[tuple[float, float], ...]:
-    """Each robot's [lo, hi] m along the belt of layout(models), stated without app.layout: what the
-    engine's probe picks sweep (as app.line._check_reach finds it), widened by its base and its bins' corners."""
+    """Each robot's [lo, hi] m along the belt of layout(models), stated without app.line.layout: what the
+    engine's probe picks sweep (as app.line.engine._check_reach finds it), widened by its base and its bins' corners."""
     scene = scene_from_dict(layout(models))
     out = []
     for r in scene.robots:

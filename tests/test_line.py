@@ -7,10 +7,10 @@ import numpy as np
 import pytest
 
 from app.errors import SceneError
-from app.line import hindsight_value, line_program, run_line
+from app.line.engine import hindsight_value, line_program, run_line
 from app.paths import SCENES_DIR
-from app.scene import scene_from_dict
-from app.verify import verify_program
+from app.verify.program import verify_program
+from app.world.scene import scene_from_dict
 
 LINE = json.loads((SCENES_DIR / "line.json").read_text())
 
@@ -138,14 +138,14 @@ def test_a_run_of_no_or_absurd_length_is_refused_in_one_line(kwargs, what):
 
 
 def test_a_batch_of_a_feed_only_scene_is_refused_in_one_line():
-    from app.problem import Problem
+    from app.planning.problem import Problem
 
     with pytest.raises(SceneError, match=r"line-test.json: cubes: the scene has no fixed cubes to plan"):
         Problem(_scene())
 
 
 def test_the_scara_line_runs_verifies_and_stays_within_its_hindsight():
-    from app.scene import load_scene
+    from app.world.scene import load_scene
 
     run = run_line(load_scene(SCENES_DIR / "line-scara.json"), planner="ga", seed=2, count=25)
     assert 0 < run.value <= hindsight_value(run) + 1e-9

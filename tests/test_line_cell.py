@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from app.errors import SceneError
-from app.line import run_line
+from app.line.engine import run_line
 from app.paths import ROBOTS_DIR, SCENES_DIR
-from app.scene import load_scene, scene_from_dict
+from app.world.scene import load_scene, scene_from_dict
 
 LINE2 = json.loads((SCENES_DIR / "line-2.json").read_text())
 SCARA = json.loads((ROBOTS_DIR / "scara4" / "robot.json").read_text())
@@ -148,9 +148,9 @@ def test_a_bin_another_robots_arm_passes_through_is_refused_and_a_low_one_is_not
 
 @pytest.mark.parametrize("policy", ["coordinated", "independent"])
 def test_every_robots_program_replays_alone_and_the_programs_keep_apart_and_agree(line2, policy):
-    from app.line import line_programs
-    from app.verify import verify_program
-    from app.verify_cell import check_cell_programs
+    from app.line.engine import line_programs
+    from app.verify.cell import check_cell_programs
+    from app.verify.program import verify_program
 
     run = run_line(line2, planner="greedy" if policy == "independent" else "ga", policy=policy, seed=3, count=25)
     programs = {rid: p.to_dict() for rid, p in line_programs(run).items()}
@@ -164,7 +164,7 @@ def test_every_robots_program_replays_alone_and_the_programs_keep_apart_and_agre
 
 
 def test_the_report_gives_each_robots_kpis_from_the_cube_log_and_keeps_its_schema(run):
-    from app.line_report import line_report, report_schema_error
+    from app.line.report import line_report, report_schema_error
 
     report = line_report(run, scene="line-2.json")
     assert report_schema_error(report) is None
@@ -183,7 +183,7 @@ def test_the_report_gives_each_robots_kpis_from_the_cube_log_and_keeps_its_schem
 @pytest.fixture(scope="module")
 def small_streams(line2):
     """Twelve streams of ten cubes: each policy's value and the exact cell yardstick (every cube known at 0)."""
-    from app.line import hindsight_value
+    from app.line.engine import hindsight_value
 
     out = []
     for seed in range(12):

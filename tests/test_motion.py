@@ -12,17 +12,17 @@ import ruckig
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from app.cli import main
+from app.cli.main import main
 from app.errors import RobotError, SortCellError
-from app.motion import JerkProfile, MotionError, motion_profile
 from app.paths import DEFAULT_SCENE, ROBOTS_DIR
 from app.planning import DEFAULT_PLANNER, run_planner
-from app.problem import Problem, ProblemSettings
-from app.program import compile_program
-from app.robot import load_robot
-from app.scene import cell_for, load_scene, random_scene_dict, scene_from_dict
-from app.simulate import simulate
-from app.verify import verify_file, verify_program
+from app.planning.problem import Problem, ProblemSettings
+from app.planning.schedule import simulate
+from app.programs.format import compile_program
+from app.verify.program import verify_file, verify_program
+from app.world.motion import JerkProfile, MotionError, motion_profile
+from app.world.robot import load_robot
+from app.world.scene import cell_for, load_scene, random_scene_dict, scene_from_dict
 from tests.conftest import ROBOTS
 from tests.golden.regenerate import PLANNER, arrival_order
 
@@ -257,7 +257,7 @@ def test_lower_jerk_limits_narrow_the_pickable_windows_and_their_programs_still_
     assert problem.valid.sum() < full.valid.sum() and not np.any(problem.valid & ~full.valid)
     data = compile_program(simulate(problem, arrival_order(scene)), planner=PLANNER).to_dict()
     assert data["robot"]["limits"]["jerk"] == low and len(data["summary"]["picked"]) >= 4
-    monkeypatch.setattr("app.verify.ROBOTS_DIR", tmp_path)
+    monkeypatch.setattr("app.verify.program.ROBOTS_DIR", tmp_path)
     data["robot"]["urdf"] = str(tmp_path / "arm4" / "robot.urdf")
     assert verify_program(data) == []
 

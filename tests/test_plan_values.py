@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 from app.planning import PLANNER_NAMES, run_planner
-from app.program import compile_program
-from app.simulate import simulate
-from app.verify import verify_program
+from app.planning.schedule import simulate
+from app.programs.format import compile_program
+from app.verify.program import verify_program
 from tests.conftest import random_problem
 from tests.independent import GRID_DT, trapezoid_movej_time
 
@@ -59,7 +59,7 @@ def test_every_planners_schedule_follows_from_raw_ik_and_the_trapezoid_rule(seed
 
 @pytest.mark.parametrize("seed, robot", CASES[:2])
 def test_every_planners_plan_passes_the_independent_replay_with_the_value_it_claims(seed, robot):
-    """Compiled to a program and replayed by app.verify (yourdfpy FK, cubes moved with the belt): no
+    """Compiled to a program and replayed by app.verify.program (yourdfpy FK, cubes moved with the belt): no
     failed check, so the cubes the replay sees sorted are the plan's, worth what the plan says."""
     pr = random_problem(seed, 9, robot)
     for name in ("sequential", "ga", "exact"):

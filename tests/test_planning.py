@@ -21,7 +21,7 @@ from app.planning.operators import (
     single_point_crossover,
     swap_mutation,
 )
-from app.problem import HOME
+from app.planning.problem import HOME
 from tests.conftest import paper_problem, random_problem
 from tests.golden.regenerate import GOLDEN
 from tests.independent import arrival_order_from_geometry, best_value_then_earliest_finish
@@ -245,8 +245,8 @@ def test_every_planner_handles_scenes_of_a_few_cubes_and_the_ga_finds_their_opti
 
 @pytest.mark.parametrize("scale", [1e-6, 1e3, 3e5])  # values within the format's [1e-6, 1e6] points
 def test_the_ga_compares_value_first_whatever_the_scale_of_the_values(scale):
-    from app.problem import Problem
-    from app.scene import random_scene_dict, scene_from_dict
+    from app.planning.problem import Problem
+    from app.world.scene import random_scene_dict, scene_from_dict
 
     data = random_scene_dict(seed=3, n_cubes=9)
     for material in data["materials"].values():
@@ -464,8 +464,8 @@ def test_order_crossover_keeps_a_slice_of_the_first_parent_chosen_uniformly_amon
 
 
 def test_our_ga_compares_value_first_when_one_material_is_worth_a_million_times_another():
-    from app.problem import Problem
-    from app.scene import random_scene_dict, scene_from_dict
+    from app.planning.problem import Problem
+    from app.world.scene import random_scene_dict, scene_from_dict
 
     for seed in (3, 4, 5):
         data = random_scene_dict(seed=seed, n_cubes=9)
@@ -533,8 +533,8 @@ def test_exacts_work_budget_counts_every_state_and_cube_pair_it_tries_in_all():
 
 
 def test_sequential_follows_the_belt_not_the_order_cubes_are_listed_in_the_file():
-    from app.problem import Problem
-    from app.scene import random_scene_dict, scene_from_dict
+    from app.planning.problem import Problem
+    from app.world.scene import random_scene_dict, scene_from_dict
 
     data = random_scene_dict(seed=23, n_cubes=9)
     data["cubes"] = data["cubes"][::-1]  # the file now lists the most upstream cube first

@@ -13,8 +13,8 @@ from app.paths import SCENES_DIR
 from app.planning import run_planner
 from app.planning.base import PlannerError
 from app.planning.cell import LINE_OPTIONS, CellGAOptions, independent_plan, plan_cell, solve_cell_exact
-from app.problem import Problem, ProblemSettings, Start
-from app.scene import load_scene, random_scene_dict, scene_from_dict
+from app.planning.problem import Problem, ProblemSettings, Start
+from app.world.scene import load_scene, random_scene_dict, scene_from_dict
 
 # The scara4's reach along the belt is 0.31-0.55 m long depending on the lane (the cube's lateral offset).
 ADJACENT = 0.45  # m: the downstream reach starts about where the upstream one ends (far lane: a gap)

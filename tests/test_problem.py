@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from app.kinematics import Kinematics
-from app.problem import HOME, ProblemSettings
-from app.timing import movej_duration
+from app.planning.problem import HOME, ProblemSettings
+from app.world.kinematics import Kinematics
+from app.world.timing import movej_duration
 from tests.conftest import paper_problem, random_problem
 from tests.independent import GRID_DT, arrival_order_from_geometry
 
@@ -162,8 +162,8 @@ def test_a_very_late_free_time_finds_nothing_to_pick():
 
 def test_a_cube_can_be_met_until_it_leaves_a_belt_that_ends_within_reach():
     """Picks stay feasible up to the last grid time at which the grip ends with the cube still on the belt."""
-    from app.problem import Problem
-    from app.scene import random_scene_dict, scene_from_dict
+    from app.planning.problem import Problem
+    from app.world.scene import random_scene_dict, scene_from_dict
 
     data = random_scene_dict(seed=1, n_cubes=9)
     data["conveyor"]["length"] = 0.6  # the belt now ends at x = 0.15 m, well inside the arm's reach
@@ -176,7 +176,7 @@ def test_a_cube_can_be_met_until_it_leaves_a_belt_that_ends_within_reach():
 # ------------------------------------------------------------------ a problem that grows (the line)
 def _line_scene():
     from app.paths import SCENES_DIR
-    from app.scene import load_scene
+    from app.world.scene import load_scene
 
     return load_scene(SCENES_DIR / "line.json")
 
@@ -186,7 +186,7 @@ def _cube_dict(c):
 
 
 def _reachable_stream(pr, sc, n, seed):
-    from app.feed import stream
+    from app.world.feed import stream
 
     pr.add(stream(sc, seed=seed, count=3 * n))
     return [c for c in stream(sc, seed=seed, count=3 * n) if pr.last_depart_of(c.id) >= 0][:n]
@@ -196,7 +196,7 @@ def _reachable_stream(pr, sc, n, seed):
 def test_a_view_of_known_cubes_gives_the_earliest_finishes_of_a_batch_built_from_scratch(seed):
     """From a start state inside the run, the view agrees with a fresh batch problem over the same cubes,
     and both agree with the brute-force minimum over the batch's contact times."""
-    from app.problem import Problem, Start
+    from app.planning.problem import Problem, Start
 
     sc = _line_scene()
     grown = Problem(sc, cubes=())
@@ -226,7 +226,7 @@ def test_plans_on_a_view_start_from_its_start_state_and_exact_is_the_brute_force
     import itertools
 
     from app.planning import run_planner
-    from app.problem import Problem, Start
+    from app.planning.problem import Problem, Start
 
     sc = _line_scene()
     grown = Problem(sc, cubes=())
@@ -247,8 +247,8 @@ def test_plans_on_a_view_start_from_its_start_state_and_exact_is_the_brute_force
 
 
 def test_a_cube_on_an_equal_path_reuses_ik_that_fresh_ik_confirms():
-    from app.problem import Problem, Start
-    from app.scene import Cube
+    from app.planning.problem import Problem, Start
+    from app.world.scene import Cube
 
     sc = _line_scene()
     pr = Problem(sc, cubes=())
@@ -281,13 +281,13 @@ def test_a_cube_on_an_equal_path_reuses_ik_that_fresh_ik_confirms():
 
 
 def test_dropped_cubes_free_their_tables_and_the_ik_cache_is_bounded_by_paths():
-    from app.feed import stream
-    from app.problem import Problem
+    from app.planning.problem import Problem
+    from app.world.feed import stream
 
     sc = _line_scene()
     data = dict(sc.data)
     data["feed"] = {**sc.data["feed"], "lateral_m": [0.0, 0.002], "size_m": [0.025, 0.025]}
-    from app.scene import scene_from_dict
+    from app.world.scene import scene_from_dict
 
     small = scene_from_dict(data, source="small-paths.json")
     pr = Problem(small, cubes=())

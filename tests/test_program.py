@@ -10,8 +10,9 @@ import jsonschema
 import numpy as np
 import pytest
 
-from app.paths import DEFAULT_SCENE, REPO_ROOT
-from app.program import (
+from app.paths import DATA_ROOT, DEFAULT_SCENE
+from app.planning.schedule import simulate
+from app.programs.format import (
     SCHEMA_PATH,
     ProgramError,
     compile_program,
@@ -19,7 +20,6 @@ from app.program import (
     write_program_json,
     write_trajectory_csv,
 )
-from app.simulate import simulate
 from tests.conftest import paper_problem, random_problem
 from tests.golden.regenerate import GOLDEN, PLANNER, arrival_order, golden_view, paper_program_dict
 from tests.independent import assert_close_to_golden
@@ -116,7 +116,7 @@ def test_the_program_carries_the_scene_exactly_as_its_file_has_it(paper_program)
 def test_the_robot_record_names_a_urdf_relative_to_the_repository_root(paper_program):
     robot = paper_program.to_dict()["robot"]
     assert not Path(robot["urdf"]).is_absolute()
-    assert (REPO_ROOT / robot["urdf"]).is_file()
+    assert (DATA_ROOT / robot["urdf"]).is_file()
     assert robot["tool_frame"] == "tool"
     assert len(robot["joint_names"]) == len(robot["limits"]["position"]) == 4
 
@@ -262,7 +262,7 @@ def test_the_paper_program_matches_the_committed_golden_file_within_tolerances()
 
 
 def test_a_cube_named_twice_in_the_order_is_picked_once_and_not_listed_as_skipped():
-    from app.verify import verify_program
+    from app.verify.program import verify_program
 
     problem = paper_problem()
     order = arrival_order(problem.scene)

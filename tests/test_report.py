@@ -7,9 +7,16 @@ import pytest
 from matplotlib.container import BarContainer, ErrorbarContainer
 from matplotlib.patches import Rectangle
 
-from app.experiment import run_comparison, summarise
-from app.report import choices_table, columns, comparison_dict, comparison_figure, refusal_note, summary_table
-from app.scene import random_scene_dict, scene_from_dict
+from app.experiments.compare import run_comparison, summarise
+from app.experiments.report import (
+    choices_table,
+    columns,
+    comparison_dict,
+    comparison_figure,
+    refusal_note,
+    summary_table,
+)
+from app.world.scene import random_scene_dict, scene_from_dict
 
 PLANNERS = ["sequential", "greedy"]
 

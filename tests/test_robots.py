@@ -11,16 +11,16 @@ import pytest
 import ruckig
 import yourdfpy
 
-from app.catalog import robots_table, standard_cycle
 from app.errors import RobotError, SceneError
+from app.experiments.catalog import robots_table, standard_cycle
 from app.paths import ROBOTS_DIR, SCENES_DIR
 from app.planning import PLANNER_NAMES, run_planner
-from app.problem import Problem, grid_dt_for
-from app.program import compile_program
-from app.robot import available_robots, load_robot
-from app.scene import cell_for, load_scene, random_scene_dict, scene_from_dict
-from app.simulate import simulate
-from app.verify import verify_program
+from app.planning.problem import Problem, grid_dt_for
+from app.planning.schedule import simulate
+from app.programs.format import compile_program
+from app.verify.program import verify_program
+from app.world.robot import available_robots, load_robot
+from app.world.scene import cell_for, load_scene, random_scene_dict, scene_from_dict
 from tests.conftest import ROBOTS, paper_problem
 from tests.golden.regenerate import GOLDENS, PLANNER, arrival_order, golden_view, paper_program_dict
 from tests.independent import assert_close_to_golden
@@ -140,7 +140,7 @@ def test_the_robots_command_prints_every_robot_with_its_figures_as_json():
 
 
 def test_the_robots_table_names_every_joint_with_its_units():
-    from app.catalog import robot_figures
+    from app.experiments.catalog import robot_figures
 
     text = robots_table([robot_figures("gantry4")])
     assert "x_travel" in text and "m/s^2" in text and "rad/s^2" in text and "picks" in text

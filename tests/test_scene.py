@@ -8,8 +8,8 @@ import pytest
 
 from app.errors import SceneError
 from app.paths import DEFAULT_SCENE
-from app.problem import Problem
-from app.scene import load_scene, random_scene_dict, scene_from_dict
+from app.planning.problem import Problem
+from app.world.scene import load_scene, random_scene_dict, scene_from_dict
 
 PAPER = json.loads(DEFAULT_SCENE.read_text())
 

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from app.errors import SceneError
-from app.paths import REPO_ROOT, SCENES_DIR
-from app.scene import load_scene, scene_from_dict
+from app.paths import DATA_ROOT, SCENES_DIR
+from app.world.scene import load_scene, scene_from_dict
 
 LINE2 = json.loads((SCENES_DIR / "line-2.json").read_text())
 
@@ -146,7 +146,7 @@ def test_the_cli_refuses_a_bad_line_in_one_line_with_exit_2(tmp_path, change, sa
     path.write_text(json.dumps(data))
     out = subprocess.run(
         [sys.executable, "-m", "app", "line", "--scene", str(path), "--count", "3"],
-        capture_output=True, text=True, cwd=REPO_ROOT, timeout=120,
+        capture_output=True, text=True, cwd=DATA_ROOT, timeout=120,
     )  # fmt: skip
     assert out.returncode == 2, out.stderr
     assert says in out.stderr and len(out.stderr.strip().splitlines()) == 1 and "Traceback" not in out.stderr
@@ -155,6 +155,6 @@ def test_the_cli_refuses_a_bad_line_in_one_line_with_exit_2(tmp_path, change, sa
 def test_plan_refuses_a_several_robot_scene_and_points_to_line(tmp_path):
     out = subprocess.run(
         [sys.executable, "-m", "app", "plan", "--scene", str(SCENES_DIR / "line-2.json")],
-        capture_output=True, text=True, cwd=REPO_ROOT, timeout=120,
+        capture_output=True, text=True, cwd=DATA_ROOT, timeout=120,
     )  # fmt: skip
     assert out.returncode == 2 and "sortcell line" in out.stderr and "Traceback" not in out.stderr

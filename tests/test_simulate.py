@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import yourdfpy
 
-from app.simulate import simulate
+from app.planning.schedule import simulate
 from tests.conftest import random_problem
 
 CASES = [(robot, seed) for robot in ("arm4", "scara4", "gantry4") for seed in (0, 1, 2, 3)]

@@ -9,16 +9,16 @@ import socket
 import jsonschema
 import pytest
 
-import app.sweep as sweep_mod
-from app.cli import main
-from app.line import run_line
-from app.line_report import line_report
-from app.paths import REPO_ROOT, SCENES_DIR
-from app.scene import scene_from_dict
-from app.sweep import SweepOptions, SweepSpec, check_rows, run_sweep, spec_from_dict, write_csv
+import app.experiments.sweep as sweep_mod
+from app.cli.main import main
+from app.experiments.sweep import SweepOptions, SweepSpec, check_rows, run_sweep, spec_from_dict, write_csv
+from app.line.engine import run_line
+from app.line.report import line_report
+from app.paths import DATA_ROOT, SCENES_DIR
+from app.world.scene import scene_from_dict
 
 LINE = json.loads((SCENES_DIR / "line.json").read_text())
-RESULTS_SCHEMA = json.loads((REPO_ROOT / "app" / "schemas" / "sweep-results.schema.json").read_text())
+RESULTS_SCHEMA = json.loads((DATA_ROOT / "app" / "schemas" / "sweep-results.schema.json").read_text())
 SPEC = {
     "format": "sortcell.sweep/1",
     "scene": "scenes/line.json",
@@ -31,7 +31,7 @@ PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 
 def _spec(data=None) -> SweepSpec:
-    return spec_from_dict(copy.deepcopy(data or SPEC), source="spec.json", relative_to=REPO_ROOT)
+    return spec_from_dict(copy.deepcopy(data or SPEC), source="spec.json", relative_to=DATA_ROOT)
 
 
 def _write(tmp_path, data, name="spec.json"):

@@ -7,7 +7,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from app.timing import (
+from app.world.timing import (
     CUBIC_RAMPS,
     QUINTIC_RAMPS,
     joint_move_times,

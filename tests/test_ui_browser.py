@@ -17,8 +17,8 @@ import pytest
 
 from app.paths import DEFAULT_SCENE
 from app.planning import DEFAULT_PLANNER, run_planner
-from app.problem import Problem
-from app.scene import load_scene
+from app.planning.problem import Problem
+from app.world.scene import load_scene
 from tests.sortcell_cli import sortcell
 
 pytestmark = pytest.mark.browser

@@ -13,12 +13,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from app.line_curves import on_clock, series_csv
-from app.line_report import report_schema_error
-from app.motion import MOTIONS
-from app.policy import POLICIES
-from app.problem import Problem
-from app.robot import available_robots
+from app.line.curves import on_clock, series_csv
+from app.line.policy import POLICIES
+from app.line.report import report_schema_error
+from app.planning.problem import Problem
 from app.ui.controls import (
     NO_COMPARISON,
     OWN_MOTION,
@@ -38,6 +36,8 @@ from app.ui.line_work import (
 )
 from app.ui.playback import BELT, CARRIED, IN_BIN, UPSTREAM
 from app.ui.session import LINE, Session
+from app.world.motion import MOTIONS
+from app.world.robot import available_robots
 from tests.sortcell_cli import sortcell
 
 # Two SCARAs on scenes/line-2.json, 15 s of feed, the fast planner; compared with the independent policy.

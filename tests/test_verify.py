@@ -15,10 +15,10 @@ import numpy as np
 import pytest
 import yourdfpy
 
-from app.paths import REPO_ROOT, ROBOTS_DIR
-from app.program import SCHEMA_PATH, compile_program, write_program_json
-from app.simulate import simulate
-from app.verify import EXIT_INVALID, EXIT_MALFORMED, EXIT_VALID, TOOL_DOWN_TOL, verify_file, verify_program
+from app.paths import DATA_ROOT, ROBOTS_DIR
+from app.planning.schedule import simulate
+from app.programs.format import SCHEMA_PATH, compile_program, write_program_json
+from app.verify.program import EXIT_INVALID, EXIT_MALFORMED, EXIT_VALID, TOOL_DOWN_TOL, verify_file, verify_program
 from tests.conftest import ROBOTS, paper_problem, random_problem
 from tests.golden.regenerate import PLANNER, arrival_order
 
@@ -99,9 +99,9 @@ def test_a_program_that_sorts_nothing_is_valid():
 
 def test_the_verifier_imports_nothing_from_the_planner_nor_its_model_of_the_world():
     code = (
-        "import sys, app.verify; "
-        "print([m for m in ('app.problem', 'app.simulate', 'app.kinematics', 'app.planning', 'placo', "
-        "'app.scene', 'app.frames', 'app.robot', 'app.timing') if m in sys.modules])"
+        "import sys, app.verify.program; "
+        "print([m for m in ('app.planning.problem', 'app.planning.schedule', 'app.world.kinematics', 'app.planning', 'placo', "
+        "'app.world.scene', 'app.world.frames', 'app.world.robot', 'app.world.timing') if m in sys.modules])"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
@@ -372,7 +372,7 @@ def test_verify_exits_2_when_the_program_brings_its_own_urdf(paper_program, tmp_
     else:
         copy_path = _faster_copy(tmp_path)
         _ten_times_faster(data)  # within the copy's limits; no robot.json beside it for accelerations
-        data["robot"]["urdf"] = str(copy_path) if how == "absolute-copy" else os.path.relpath(copy_path, REPO_ROOT)
+        data["robot"]["urdf"] = str(copy_path) if how == "absolute-copy" else os.path.relpath(copy_path, DATA_ROOT)
     _assert_exit_2(_write(tmp_path, data), "robot.urdf: ")
 
 
@@ -395,7 +395,7 @@ def own_robots(tmp_path, monkeypatch):
     """A robots/ folder with a copy of arm4 that the verifier reads instead of the repository's."""
     robots = tmp_path / "robots"
     shutil.copytree(ROBOTS_DIR / "arm4", robots / "arm4")
-    monkeypatch.setattr("app.verify.ROBOTS_DIR", robots, raising=False)
+    monkeypatch.setattr("app.verify.program.ROBOTS_DIR", robots, raising=False)
     return robots
 
 
@@ -448,7 +448,7 @@ def test_verify_reads_the_models_limits_afresh_on_every_call(paper_program, own_
 # ------------------------------------------------------------------------------ an independent cell model
 @functools.cache
 def _urdf(path):
-    return yourdfpy.URDF.load(str(REPO_ROOT / path), load_meshes=False, build_collision_scene_graph=False)
+    return yourdfpy.URDF.load(str(DATA_ROOT / path), load_meshes=False, build_collision_scene_graph=False)
 
 
 def _world_tool(data, rows):
@@ -512,7 +512,7 @@ def _plant_dip(data, depth, k=None):
 
 
 def test_the_verifiers_fk_of_every_sample_at_once_is_yourdfpys_for_both_robots():
-    from app.verify import _read_cell, _Replay
+    from app.verify.program import _read_cell, _Replay
 
     for robot in ROBOTS:
         data = paper_program_of(robot)
@@ -591,7 +591,7 @@ def test_an_instruction_that_heads_for_a_cube_it_never_grips_is_reported(paper_p
 
 # ------------------------------------------------------------------------ --scene: the real scene file
 def _real_scene(tmp_path, edit=None, name="real.json"):
-    scene = json.loads((REPO_ROOT / "scenes" / "paper.json").read_text())
+    scene = json.loads((DATA_ROOT / "scenes" / "paper.json").read_text())
     if edit:
         edit(scene)
     path = tmp_path / name
@@ -601,18 +601,18 @@ def _real_scene(tmp_path, edit=None, name="real.json"):
 
 def test_a_program_verifies_against_the_scene_file_it_was_planned_for(paper_program, tmp_path):
     prog = _write(tmp_path, paper_program)
-    assert verify_file(prog, scene=REPO_ROOT / "scenes" / "paper.json") == (EXIT_VALID, [])
+    assert verify_file(prog, scene=DATA_ROOT / "scenes" / "paper.json") == (EXIT_VALID, [])
 
 
 def test_a_program_planned_for_another_robot_model_still_matches_the_scene_file(tmp_path):
-    from app.problem import Problem
-    from app.scene import load_scene
+    from app.planning.problem import Problem
+    from app.world.scene import load_scene
 
     # What `sortcell plan --robot scara4 --scene scenes/paper.json` does.
-    problem = Problem(load_scene(REPO_ROOT / "scenes" / "paper.json").with_robot("scara4"))
+    problem = Problem(load_scene(DATA_ROOT / "scenes" / "paper.json").with_robot("scara4"))
     data = compile_program(simulate(problem, arrival_order(problem.scene)), planner=PLANNER).to_dict()
     assert data["summary"]["picked"] and data["robot"]["model"] == "scara4"
-    assert verify_file(_write(tmp_path, data), scene=REPO_ROOT / "scenes" / "paper.json") == (EXIT_VALID, [])
+    assert verify_file(_write(tmp_path, data), scene=DATA_ROOT / "scenes" / "paper.json") == (EXIT_VALID, [])
 
 
 def test_a_program_whose_scene_raises_wood_to_20_is_self_consistent_but_not_the_real_scene(
@@ -623,7 +623,7 @@ def test_a_program_whose_scene_raises_wood_to_20_is_self_consistent_but_not_the_
     data["summary"]["total_value"] = 2 * 1 + 3 * 20  # two plastic, three wood: the matching total
     prog = _write(tmp_path, data)
     assert verify_file(prog) == (EXIT_VALID, [])  # alone, the program cannot be caught
-    real = REPO_ROOT / "scenes" / "paper.json"
+    real = DATA_ROOT / "scenes" / "paper.json"
     assert verify_file(prog, scene=real) == (
         EXIT_INVALID,
         [f"scene: materials.wood.value: 20 in the program, 2 in {real}"],
@@ -713,10 +713,10 @@ def test_a_broken_scene_file_is_exit_2_with_one_line_naming_it(paper_program, tm
 
 
 def test_sortcell_verify_takes_the_scene_flag(paper_program, tmp_path, capsys):
-    from app.cli import main
+    from app.cli.main import main
 
     prog = _write(tmp_path, paper_program)
-    assert main(["verify", str(prog), "--scene", str(REPO_ROOT / "scenes" / "paper.json")]) == EXIT_VALID
+    assert main(["verify", str(prog), "--scene", str(DATA_ROOT / "scenes" / "paper.json")]) == EXIT_VALID
     assert capsys.readouterr().out == f"{prog}: valid\n"
     real = _real_scene(tmp_path, _edit_scene(["conveyor", "speed"], 0.0345))
     assert main(["verify", str(prog), "--scene", str(real)]) == EXIT_INVALID
@@ -732,8 +732,8 @@ def test_sortcell_verify_takes_the_scene_flag(paper_program, tmp_path, capsys):
 
 # ----------------------------------------------------------------- a bug in the planner's world model
 def test_a_belt_speed_read_1_15x_too_high_by_the_planner_is_caught(monkeypatch):
-    from app.problem import Problem
-    from app.scene import Scene, load_scene
+    from app.planning.problem import Problem
+    from app.world.scene import Scene, load_scene
 
     true_p_world_cube = Scene.p_world_cube_of  # the one motion law of every cube, fed ones too
 
@@ -741,7 +741,7 @@ def test_a_belt_speed_read_1_15x_too_high_by_the_planner_is_caught(monkeypatch):
         return true_p_world_cube(self, cube, np.asarray(t, dtype=float) * 1.15)
 
     monkeypatch.setattr(Scene, "p_world_cube_of", too_fast)
-    problem = Problem(load_scene(REPO_ROOT / "scenes" / "paper.json"))
+    problem = Problem(load_scene(DATA_ROOT / "scenes" / "paper.json"))
     data = compile_program(simulate(problem, arrival_order(problem.scene)), planner=PLANNER).to_dict()
     assert data["summary"]["picked"]  # the planner is happy with its plan
     lines = verify_program(data)  # the bug is still in place while verify runs
@@ -750,22 +750,22 @@ def test_a_belt_speed_read_1_15x_too_high_by_the_planner_is_caught(monkeypatch):
 
 
 def test_a_base_yaw_flipped_by_the_planner_is_caught(monkeypatch):
-    import app.frames
-    import app.kinematics
-    from app.problem import Problem
-    from app.scene import load_scene
+    import app.world.frames
+    import app.world.kinematics
+    from app.planning.problem import Problem
+    from app.world.scene import load_scene
 
-    true_T = app.frames.T_world_base_from
+    true_T = app.world.frames.T_world_base_from
 
     def flipped(base_xyz, base_yaw):  # the planted bug: the planner turns the base the wrong way
         return true_T(base_xyz, -base_yaw)
 
-    monkeypatch.setattr(app.frames, "T_world_base_from", flipped)
-    monkeypatch.setattr(app.kinematics, "T_world_base_from", flipped)
-    scene = load_scene(REPO_ROOT / "scenes" / "paper.json")
+    monkeypatch.setattr(app.world.frames, "T_world_base_from", flipped)
+    monkeypatch.setattr(app.world.kinematics, "T_world_base_from", flipped)
+    scene = load_scene(DATA_ROOT / "scenes" / "paper.json")
     data = copy.deepcopy(scene.data)
     data["robot"]["base_yaw"] = 0.2
-    from app.scene import scene_from_dict
+    from app.world.scene import scene_from_dict
 
     problem = Problem(scene_from_dict(data, source="turned"))
     program = compile_program(simulate(problem, arrival_order(problem.scene)), planner=PLANNER).to_dict()
@@ -793,7 +793,7 @@ def test_the_clearance_check_gives_the_same_lines_in_small_blocks(paper_program,
     c9["xyz"] = [-0.0756 - 0.03 * 1.8, 0.2694, 0.045 - 0.0125 + 0.003]  # where c1's grip is, 3 mm too tall
     whole = verify_program(data)
     assert sum(x.startswith("clearance: ") for x in whole) == 2, whole
-    monkeypatch.setattr("app.verify.CLEAR_BLOCK", 7 * len(data["scene"]["cubes"]))  # 7 samples at a time
+    monkeypatch.setattr("app.verify.program.CLEAR_BLOCK", 7 * len(data["scene"]["cubes"]))  # 7 samples at a time
     assert verify_program(data) == whole
 
 

@@ -10,13 +10,13 @@ import sys
 import jsonschema
 import pytest
 
-from app.paths import REPO_ROOT
-from app.problem import Problem
-from app.program import ProgramError, compile_program
-from app.scene import scene_from_dict
-from app.simulate import simulate
-from app.verify import EXIT_INVALID, EXIT_MALFORMED, EXIT_VALID, verify_file, verify_program
-from app.verify_cell import CELL_SCHEMA, CellError, check_cell_programs, projection
+from app.paths import DATA_ROOT
+from app.planning.problem import Problem
+from app.planning.schedule import simulate
+from app.programs.format import ProgramError, compile_program
+from app.verify.cell import CELL_SCHEMA, CellError, check_cell_programs, projection
+from app.verify.program import EXIT_INVALID, EXIT_MALFORMED, EXIT_VALID, verify_file, verify_program
+from app.world.scene import scene_from_dict
 
 GAP_M = 1.0  # r2 stands 1 m downstream of r1: their reaches (about 0.43 m each) never meet
 PLANNER = {"name": "hand", "seed": 0, "params": {}, "plan_time_s": 0.0}
@@ -185,7 +185,7 @@ def test_the_cli_verifies_a_cell_manifest_and_exits_1_when_tampered(tmp_path):
 
     def run():
         cmd = [sys.executable, "-m", "app", "verify", str(path)]
-        return subprocess.run(cmd, capture_output=True, text=True, cwd=REPO_ROOT)
+        return subprocess.run(cmd, capture_output=True, text=True, cwd=DATA_ROOT)
 
     out = run()
     assert (out.returncode, out.stdout) == (0, f"{path}: valid\n")
@@ -444,17 +444,17 @@ def test_check_cell_programs_wants_a_program_for_every_robot_of_the_scene():
 
 def test_the_cell_checks_import_nothing_of_the_planner_nor_its_model_of_the_world():
     code = (
-        "import sys, app.verify_cell, app.collision; "
-        "print([m for m in ('placo', 'app.robot', 'app.scene', 'app.kinematics', 'app.problem', 'app.planning', "
-        "'app.simulate', 'app.frames', 'app.timing', 'app.line') if m in sys.modules])"
+        "import sys, app.verify.cell, app.world.collision; "
+        "print([m for m in ('placo', 'app.world.robot', 'app.world.scene', 'app.world.kinematics', 'app.planning.problem', 'app.planning', "
+        "'app.planning.schedule', 'app.world.frames', 'app.world.timing', 'app.line.engine') if m in sys.modules])"
     )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=REPO_ROOT)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=DATA_ROOT)
     assert out.stdout.strip() == "[]"
 
 
 def test_a_cell_manifest_takes_no_scene_file(tmp_path):
     path = write_run(tmp_path)
-    code, lines = verify_file(path, scene=REPO_ROOT / "scenes" / "line-2.json")
+    code, lines = verify_file(path, scene=DATA_ROOT / "scenes" / "line-2.json")
     assert code == EXIT_MALFORMED and lines == [
         f"--scene: a cell manifest ({path}) carries its own scene; give no --scene"
     ]

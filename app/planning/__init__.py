@@ -10,7 +10,7 @@ import time
 from typing import Any
 
 from app.planning.base import PlannerError, PlanResult, Progress
-from app.problem import Problem
+from app.planning.problem import Problem
 
 PLANNER_NAMES: tuple[str, ...] = ("sequential", "greedy", "spt", "ga-paper", "ga", "exact")
 DEFAULT_PLANNER = "ga"

@@ -9,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from app.errors import SortCellError
-from app.problem import Decoded, Problem
+from app.planning.problem import Decoded, Problem
 
 # progress(fraction_done in [0, 1], best value so far); planners call it now and then, never in hot loops.
 Progress = Callable[[float, float], None]

@@ -45,7 +45,7 @@ import numpy as np
 from app.planning.base import PlannerError, arrival_order, check_int
 from app.planning.ga import VALUE_LEVELS, GAOptions, ga
 from app.planning.operators import insert_mutation, neighbourhood_maps, order_crossover, swap_mutation
-from app.problem import Decoded, Problem
+from app.planning.problem import Decoded, Problem
 
 MAX_ROBOTS = 4
 EXACT_CUBE_LIMIT = 20  # 2^N tables: 20 cubes are 1M entries per robot

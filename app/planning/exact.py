@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from app.planning.base import PlannerError, Progress, check_int
-from app.problem import Problem
+from app.planning.problem import Problem
 
 MAX_CUBES = 62  # states are int64 bit masks
 

@@ -17,7 +17,7 @@ import numpy as np
 from app.planning.base import GAParams, Progress, check_int, complete
 from app.planning.heuristics import greedy, sequential, spt
 from app.planning.operators import insert_mutation, neighbourhood_maps, order_crossover, swap_mutation
-from app.problem import Problem
+from app.planning.problem import Problem
 
 # Values are compared on a grid of total / VALUE_LEVELS (whatever the scene's scale of values), and
 # among plans of equal value the one that frees the arm earliest is fitter.

@@ -20,7 +20,7 @@ import numpy as np
 
 from app.planning.base import GAParams, Progress
 from app.planning.operators import paper_mutation, random_chromosome, single_point_crossover
-from app.problem import Problem
+from app.planning.problem import Problem
 
 
 @dataclass(frozen=True, kw_only=True)

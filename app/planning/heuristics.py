@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from app.planning.base import arrival_order, dispatch
-from app.problem import Problem
+from app.planning.problem import Problem
 
 
 def sequential(problem: Problem) -> list[int]:

@@ -15,12 +15,9 @@ from typing import Any
 
 import viser
 
-from app.line_curves import series_csv
-from app.motion import MOTIONS
+from app.line.curves import series_csv
+from app.line.policy import POLICIES
 from app.paths import DEFAULT_SCENE
-from app.policy import POLICIES
-from app.robot import available_robots
-from app.scene import Scene, load_scene
 from app.ui.cell import CellView
 from app.ui.controls import (
     ROBOTS_RANGE,
@@ -52,6 +49,9 @@ from app.ui.session import (
     trajectory_csv_bytes,
 )
 from app.ui.widgets import number_text, set_value
+from app.world.motion import MOTIONS
+from app.world.robot import available_robots
+from app.world.scene import Scene, load_scene
 
 log = logging.getLogger(__name__)
 

@@ -14,10 +14,10 @@ import trimesh
 import viser
 from viser.extras import ViserUrdf
 
-from app.problem import Problem
-from app.robot import Robot, load_robot
-from app.scene import Bin, RobotPlacement, Scene
+from app.planning.problem import Problem
 from app.ui.playback import BIN_WALL, Playback
+from app.world.robot import Robot, load_robot
+from app.world.scene import Bin, RobotPlacement, Scene
 
 ROOT = "/cell"
 BELT_RGB = (60, 62, 68)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from app.line_curves import KpiCurves, upto
+from app.line.curves import KpiCurves, upto
 from app.ui.line_work import LineRunView
 from app.ui.scoreboard import fmt_value
 

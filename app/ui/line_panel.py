@@ -13,11 +13,9 @@ from typing import Any
 import numpy as np
 import viser
 
-from app.line_curves import on_clock
-from app.motion import MOTIONS
+from app.line.curves import on_clock
+from app.line.policy import DEFAULT_POLICY, POLICIES
 from app.planning import DEFAULT_PLANNER, PLANNER_NAMES
-from app.policy import DEFAULT_POLICY, POLICIES
-from app.scene import Scene
 from app.ui.controls import (
     CAMERA_RANGE,
     DURATION_RANGE,
@@ -34,6 +32,8 @@ from app.ui.controls import (
 from app.ui.line_board import NO_LINE_RUN
 from app.ui.line_work import LineOutcome, hindsight_limit
 from app.ui.widgets import StatusPanel, number_text, set_value
+from app.world.motion import MOTIONS
+from app.world.scene import Scene
 
 DEFAULT_DURATION_S = 30.0  # s of feed: a two-robot line runs in about as long on this machine
 ROBOT_COLORS = ("#1f77b4", "#ff7f0e", "#9467bd", "#8c564b")  # r1..r4 in the curves

@@ -1,7 +1,7 @@
 """One browser tab's line work, free of viser: the line the controls describe, its run, KPI curves and downloads.
 
 Runs in the session's worker thread (the problems' IK solvers are not thread-safe); the playback loop
-only reads the arrays built here. A line is always run through `app.line.run_line`, the engine the
+only reads the arrays built here. A line is always run through `app.line.engine.run_line`, the engine the
 command line uses, so what the page shows is what `sortcell line` reports for the same settings.
 """
 
@@ -16,19 +16,19 @@ from typing import Any
 
 import numpy as np
 
-from app.cell_folder import cell_folder_zip
 from app.errors import SceneError
-from app.layout import line_layout
-from app.line import LineRun, check_layout, hindsight_value, line_programs, line_simulation, run_line
-from app.line_curves import KpiCurves, kpi_curves
-from app.line_report import Hindsight, line_report
+from app.line.cell_folder import cell_folder_zip
+from app.line.curves import KpiCurves, kpi_curves
+from app.line.engine import LineRun, check_layout, hindsight_value, line_programs, line_simulation, run_line
+from app.line.layout import line_layout
+from app.line.report import Hindsight, line_report
 from app.planning import PlannerError
-from app.problem import Problem, ProblemSettings
-from app.program import Program
-from app.robot import load_robot
-from app.scene import Scene, load_scene, scene_from_dict
+from app.planning.problem import Problem, ProblemSettings
+from app.programs.format import Program
 from app.ui.controls import NO_COMPARISON, LineSettings
 from app.ui.playback import Playback
+from app.world.robot import load_robot
+from app.world.scene import Scene, load_scene, scene_from_dict
 
 StatusCallback = Callable[[str, float], None]
 
@@ -80,7 +80,7 @@ class LineCell:
 
 def robot_reach(scene: Scene, probed: Sequence[Problem]) -> list[tuple[float, float] | None]:
     """Per robot, the stretch of belt (m from its start) where it can meet a cube: the first and last
-    contacts of its problem over the engine's probe cubes (`app.line.check_layout` builds them)."""
+    contacts of its problem over the engine's probe cubes (`app.line.engine.check_layout` builds them)."""
     out: list[tuple[float, float] | None] = []
     for pr in probed:
         along = []

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import bisect
 
-from app.program import Instruction, Program
+from app.programs.format import Instruction, Program
 
 
 def describe(ins: Instruction) -> str:

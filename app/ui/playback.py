@@ -15,9 +15,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from app.problem import Problem
-from app.scene import Scene
-from app.simulate import Event, Simulation
+from app.planning.problem import Problem
+from app.planning.schedule import Event, Simulation
+from app.world.scene import Scene
 
 GRAVITY = 9.81  # m/s^2: a released cube drops freely into its bin
 BIN_WALL = 0.004  # m: wall and floor thickness of the drawn bins (cubes rest on the floor)

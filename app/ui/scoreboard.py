@@ -8,7 +8,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from app.planning import PlanResult
-from app.scene import Scene
+from app.world.scene import Scene
 
 
 def fmt_value(x: float) -> str:

@@ -24,15 +24,15 @@ from typing import Protocol
 
 from app.errors import SceneError, SortCellError
 from app.planning import PLANNER_NAMES, PlannerError, PlanResult, run_planner
-from app.problem import Problem
-from app.program import Program, compile_program, write_program_json, write_trajectory_csv
-from app.robot import available_robots
-from app.scene import Scene, cell_for, load_scene, random_scene_dict, scene_from_dict
-from app.simulate import Simulation, simulate
+from app.planning.problem import Problem
+from app.planning.schedule import Simulation, simulate
+from app.programs.format import Program, compile_program, write_program_json, write_trajectory_csv
 from app.ui.controls import BATCH, LINE, RANDOM_SCENE, LineSettings, PlanSettings, SceneSettings
 from app.ui.line_work import LineCell, LineOutcome, load_line_cell, run_line_outcome
 from app.ui.playback import Playback
 from app.ui.scoreboard import CompareRow, compare_rows
+from app.world.robot import available_robots
+from app.world.scene import Scene, cell_for, load_scene, random_scene_dict, scene_from_dict
 
 log = logging.getLogger(__name__)
 

@@ -15,12 +15,12 @@ from typing import Any
 
 import numpy as np
 
-from app.fileio import write_atomic
+from app.io.files import write_atomic
 from app.paths import DEFAULT_SCENE, SCENES_DIR
-from app.problem import Problem
-from app.program import compile_program, dumps_program
-from app.scene import Scene, load_scene
-from app.simulate import simulate
+from app.planning.problem import Problem
+from app.planning.schedule import simulate
+from app.programs.format import compile_program, dumps_program
+from app.world.scene import Scene, load_scene
 
 GOLDEN = Path(__file__).with_name("paper_sequential.program.json")
 # scene file -> golden file, one per robot cell (the paper's first: the other tests know it as GOLDEN)

@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-from app.simulate import Simulation
+from app.planning.schedule import Simulation
 
 
 def _fmt(x: float) -> str:
@@ -271,7 +271,7 @@ def comparison_figure(results: list, rows: list):
 
 def plot_comparison(path, results: list, rows: list) -> None:
     """Write the paper's Fig. 2 (comparison_figure) as PNG, atomically."""
-    from app.fileio import write_atomic
+    from app.io.files import write_atomic
 
     fig = comparison_figure(results, rows)
     write_atomic(path, lambda f: fig.savefig(f, format="png", dpi=110), binary=True)

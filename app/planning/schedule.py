@@ -14,8 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from app.errors import UnreachableError
-from app.problem import HOME, Decoded, Pick, Problem
-from app.scene import Scene
+from app.planning.problem import HOME, Decoded, Pick, Problem
+from app.world.scene import Scene
 
 TRAJECTORY_DT = 0.01  # s
 

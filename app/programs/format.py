@@ -2,7 +2,7 @@
 
 A program is what a post-processor needs to drive a real controller: RoboDK-style instructions with
 their start times and durations, the grip/release events and the joint trajectory sampled at a
-uniform dt. This module never imports the planner: `app.verify` loads programs through it.
+uniform dt. This module never imports the planner: `app.verify.program` loads programs through it.
 """
 
 from __future__ import annotations
@@ -18,17 +18,17 @@ from typing import IO, TYPE_CHECKING, Any
 import numpy as np
 
 from app.errors import SortCellError
-from app.fileio import write_atomic
-from app.jsonio import read_json, schema_error
-from app.paths import REPO_ROOT
+from app.io.files import write_atomic
+from app.io.strict_json import read_json, schema_error
+from app.paths import DATA_ROOT, SCHEMAS_DIR
 
 if TYPE_CHECKING:
-    from app.simulate import Motion, Simulation
+    from app.planning.schedule import Motion, Simulation
 
 PROGRAM_FORMAT = "sortcell.program/1"
-CELL_FORMAT = "sortcell.cell/1"  # a cell manifest naming several robots' programs (written by app.line)
-SCHEMA_PATH = Path(__file__).parent / "schemas" / "program.schema.json"
-SCENE_SCHEMA_PATH = Path(__file__).parent / "schemas" / "scene.schema.json"  # the format of the embedded scene
+CELL_FORMAT = "sortcell.cell/1"  # a cell manifest naming several robots' programs (written by app.line.engine)
+SCHEMA_PATH = SCHEMAS_DIR / "program.schema.json"
+SCENE_SCHEMA_PATH = SCHEMAS_DIR / "scene.schema.json"  # the format of the embedded scene
 INSTRUCTION_TYPES = ("MoveJ", "MoveL", "Track", "Grip", "Release", "Wait")
 
 
@@ -155,7 +155,7 @@ def _check_planner(planner: dict[str, Any]) -> dict[str, Any]:
 def _robot_dict(sim: Simulation) -> dict[str, Any]:
     robot, placement = sim.problem.robot, sim.problem.scene.robot
     info = robot.to_dict()
-    info["urdf"] = Path(os.path.relpath(robot.urdf_path, REPO_ROOT)).as_posix()
+    info["urdf"] = Path(os.path.relpath(robot.urdf_path, DATA_ROOT)).as_posix()
     info["base_link"] = robot.base_link
     info["joint_types"] = list(robot.joint_types)
     info["home_q"] = [float(x) for x in robot.home_q]

@@ -41,7 +41,7 @@ def _check_robot(robot: str | None) -> None:
     if robot is None:
         return
     from app.errors import RobotError
-    from app.robot import resolve_robot_dir
+    from app.world.robot import resolve_robot_dir
 
     try:  # a folder of robots/, or the user's own robot folder relative to the working directory
         resolve_robot_dir(robot)
@@ -51,7 +51,7 @@ def _check_robot(robot: str | None) -> None:
 
 def _check_outputs(**flags: str | None) -> None:
     """Refuse before any work an output that is a folder or lies in a missing folder, naming the flag."""
-    from app.fileio import check_output_path
+    from app.io.files import check_output_path
 
     for flag, target in flags.items():
         if target is not None and target != "-":
@@ -59,7 +59,7 @@ def _check_outputs(**flags: str | None) -> None:
 
 
 def _load(scene_path: str, robot: str | None):
-    from app.scene import load_scene
+    from app.world.scene import load_scene
 
     _check_robot(robot)
     scene = load_scene(scene_path)
@@ -76,8 +76,8 @@ def _one_robot(scene, scene_path: str) -> None:
 
 
 def cmd_scene(args: argparse.Namespace) -> int:
-    from app.fileio import write_json_atomic
-    from app.scene import random_scene_dict
+    from app.io.files import write_json_atomic
+    from app.world.scene import random_scene_dict
 
     _check_outputs(**{"-o": args.output})
     _check_robot(args.robot)
@@ -93,9 +93,9 @@ def cmd_scene(args: argparse.Namespace) -> int:
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
-    from app.problem import Problem, ProblemSettings
-    from app.report import schedule_table
-    from app.simulate import simulate
+    from app.experiments.report import schedule_table
+    from app.planning.problem import Problem, ProblemSettings
+    from app.planning.schedule import simulate
 
     if args.order is not None and not _csv_list(args.order):
         raise SortCellError(f"--order: no cube ids in {args.order!r} (give ids such as c3,c1,c7)")
@@ -131,9 +131,9 @@ def _csv_list(text: str) -> list[str]:
 
 
 def cmd_plan(args: argparse.Namespace) -> int:
+    from app.experiments.report import plan_table
     from app.planning import run_planner
-    from app.problem import Problem, ProblemSettings
-    from app.report import plan_table
+    from app.planning.problem import Problem, ProblemSettings
 
     _check_outputs(**{"-o": args.output, "--csv": args.csv})
     scene = _load(args.scene, args.robot)
@@ -149,8 +149,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
     )
     print(plan_table(problem, result))
     if args.output or args.csv:
-        from app.program import compile_program, write_program_json, write_trajectory_csv
-        from app.simulate import simulate
+        from app.planning.schedule import simulate
+        from app.programs.format import compile_program, write_program_json, write_trajectory_csv
 
         sim = simulate(problem, list(result.order))
         program = compile_program(sim, planner=result.record())
@@ -164,7 +164,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
 
 def cmd_verify(args: argparse.Namespace) -> int:
-    from app.verify import EXIT_MALFORMED, EXIT_VALID, verify_file
+    from app.verify.program import EXIT_MALFORMED, EXIT_VALID, verify_file
 
     code, lines = verify_file(args.program, scene=args.scene)
     if code == EXIT_MALFORMED:
@@ -180,11 +180,11 @@ def cmd_verify(args: argparse.Namespace) -> int:
 def cmd_compare(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from app.experiment import run_comparison, summarise
+    from app.experiments.compare import run_comparison, summarise
+    from app.experiments.report import choices_table, comparison_dict, plot_comparison, refusal_note, summary_table
     from app.planning import PLANNER_NAMES, PlannerError
-    from app.problem import ProblemSettings
-    from app.report import choices_table, comparison_dict, plot_comparison, refusal_note, summary_table
-    from app.scene import load_scene, random_scene_dict, scene_from_dict
+    from app.planning.problem import ProblemSettings
+    from app.world.scene import load_scene, random_scene_dict, scene_from_dict
 
     _check_outputs(**{"--plot": args.plot, "--json": args.json})
     _check_robot(args.robot)
@@ -225,7 +225,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
         plot_comparison(args.plot, results, rows)
         print(f"wrote {args.plot}")
     if args.json:
-        from app.fileio import write_json_atomic
+        from app.io.files import write_json_atomic
 
         write_json_atomic(args.json, comparison_dict(results, rows, seed=None if args.scenes else args.seed))
         print(f"wrote {args.json}")
@@ -237,8 +237,8 @@ LINE_MAX_BUDGET_MS = 60_000.0  # a replan budget past a minute is a typo, not a 
 
 def cmd_line(args: argparse.Namespace) -> int:
     """Run the line: the feed until --duration or --count, then drain; report, plot and programs of the run."""
-    from app.line import MAX_COUNT, MAX_DURATION_S, SEED_MODULUS
-    from app.scene import load_scene
+    from app.line.engine import MAX_COUNT, MAX_DURATION_S, SEED_MODULUS
+    from app.world.scene import load_scene
 
     several_out = args.compare_policies or args.compare_robots
     outputs = {"--json": args.json, "--plot": args.plot, "-o": args.output}
@@ -270,7 +270,7 @@ def cmd_line(args: argparse.Namespace) -> int:
         scene = scene.with_robots(_csv_list(args.robots))
     several = len(scene.robots) > 1
     if args.output is not None:
-        from app.fileio import check_output_folder, check_output_path
+        from app.io.files import check_output_folder, check_output_path
 
         if several:
             check_output_folder(args.output, flag="-o")
@@ -300,8 +300,8 @@ def cmd_line(args: argparse.Namespace) -> int:
 def _run_line(args: argparse.Namespace, scene, policy: str | None, label: str):
     from tqdm import tqdm
 
-    from app.line import run_line
-    from app.problem import ProblemSettings
+    from app.line.engine import run_line
+    from app.planning.problem import ProblemSettings
 
     with tqdm(total=args.duration, desc=label, unit="sim s", disable=None, leave=False) as bar:
 
@@ -325,9 +325,9 @@ def _run_line(args: argparse.Namespace, scene, policy: str | None, label: str):
 
 def _line_comparison(args: argparse.Namespace, scene, question: str) -> int:
     """The designer's questions on one stream: each policy's value, or the value each added robot brings."""
-    from app.line_report import line_report
-    from app.policy import POLICIES
-    from app.report import columns
+    from app.experiments.report import columns
+    from app.line.policy import POLICIES
+    from app.line.report import line_report
 
     rows = []
     if question == "policy":
@@ -375,11 +375,11 @@ def _fed(args: argparse.Namespace) -> str:
 
 
 def _line_once(args: argparse.Namespace, scene) -> int:
-    from app.line import hindsight_value, line_program, line_programs
-    from app.line_report import Hindsight, line_report, plot_line, summary_table
+    from app.line.engine import hindsight_value, line_program, line_programs
+    from app.line.report import Hindsight, line_report, plot_line, summary_table
     from app.planning import PlannerError
     from app.planning.exact import MAX_CUBES
-    from app.program import Program
+    from app.programs.format import Program
 
     run = _run_line(args, scene, args.policy, "line")
     several = len(run.robots) > 1
@@ -398,7 +398,7 @@ def _line_once(args: argparse.Namespace, scene) -> int:
     report = line_report(run, scene=args.scene, budget_ms=args.replan_budget_ms, hindsight=hindsight)
     programs: dict[str, Program] = {}
     if args.output:
-        from app.program import ProgramError, validate_program
+        from app.programs.format import ProgramError, validate_program
 
         programs = line_programs(run) if several else {run.robots[0].id: line_program(run)}
         for rid, program in programs.items():
@@ -408,7 +408,7 @@ def _line_once(args: argparse.Namespace, scene) -> int:
                 raise SortCellError(f"{exc} (the run cannot be written as sortcell.program/1)") from None
     print(summary_table(report))
     if args.json:
-        from app.fileio import write_json_atomic
+        from app.io.files import write_json_atomic
 
         write_json_atomic(args.json, report)
         print(f"wrote {args.json}")
@@ -416,7 +416,7 @@ def _line_once(args: argparse.Namespace, scene) -> int:
         plot_line(args.plot, report, {m: mat.color for m, mat in scene.materials.items()})
         print(f"wrote {args.plot}")
     if programs and not several:
-        from app.program import write_program_json
+        from app.programs.format import write_program_json
 
         program = programs[run.robots[0].id]
         write_program_json(args.output, program)
@@ -428,8 +428,8 @@ def _line_once(args: argparse.Namespace, scene) -> int:
 
 def _write_cell(folder: str, run, programs) -> int:
     """Check the robots' programs against each other (claims, collisions, totals), then write the folder."""
-    from app.cell_folder import MANIFEST_FILE, CellCheckFailed, cell_folder_texts, program_file
-    from app.fileio import write_folder_atomic
+    from app.io.files import write_folder_atomic
+    from app.line.cell_folder import MANIFEST_FILE, CellCheckFailed, cell_folder_texts, program_file
 
     try:
         texts = cell_folder_texts(run, programs)
@@ -450,10 +450,10 @@ def _write_cell(folder: str, run, programs) -> int:
 
 
 def cmd_sweep(args: argparse.Namespace) -> int:
-    """A sweep of line designs (app.sweep): every combination of the spec's grid and seed, on a pool or Ray."""
+    """A sweep of line designs (app.experiments.sweep): every combination of the spec's grid and seed, on a pool or Ray."""
     from tqdm import tqdm
 
-    from app import sweep
+    from app.experiments import sweep
 
     _check_outputs(**{"--json": args.json, "--csv": args.csv, "--plot": args.plot})
     options = sweep.SweepOptions(
@@ -518,7 +518,7 @@ def cmd_serve(args: argparse.Namespace) -> int:
 
 
 def cmd_robots(args: argparse.Namespace) -> int:
-    from app.catalog import catalog, robots_table
+    from app.experiments.catalog import catalog, robots_table
 
     rows = catalog()
     if args.json:
@@ -531,10 +531,10 @@ def cmd_robots(args: argparse.Namespace) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from app.motion import MOTIONS
+    from app.experiments.sweep import DEFAULT_PLOT_KPI, ENGINES, MAX_ROWS
+    from app.line.policy import POLICIES
     from app.planning import DEFAULT_PLANNER, PLANNER_NAMES
-    from app.policy import POLICIES
-    from app.sweep import DEFAULT_PLOT_KPI, ENGINES, MAX_ROWS
+    from app.world.motion import MOTIONS
 
     parser = _Parser(
         prog="sortcell", description=DESCRIPTION, formatter_class=argparse.RawDescriptionHelpFormatter

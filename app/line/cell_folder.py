@@ -1,7 +1,7 @@
 """A line run as the files of its folder: one program per robot and the cell manifest, checked first.
 
 The command line writes these files to a folder and the browser offers them as one zip; both refuse
-programs that fail the independent cross-check (claims, collisions, totals) of app.verify_cell, so no
+programs that fail the independent cross-check (claims, collisions, totals) of app.verify.cell, so no
 bad cell leaves either.
 """
 
@@ -11,11 +11,11 @@ import io
 import json
 import zipfile
 
-from app.collision import CLEARANCE_M
 from app.errors import SortCellError
-from app.line import LineRun, cell_manifest
-from app.program import Program, dumps_program
-from app.verify_cell import check_cell_programs
+from app.line.engine import LineRun, cell_manifest
+from app.programs.format import Program, dumps_program
+from app.verify.cell import check_cell_programs
+from app.world.collision import CLEARANCE_M
 
 MANIFEST_FILE = "cell.json"
 

@@ -10,7 +10,7 @@ MoveJ) until it has let its cube go over its own bin (end of the release dwell),
 anywhere between; each robot's bins stand on its own side, away from the zone. A pick may not hold a zone
 while another robot's committed pick holds it: the line delays it (the arm waits at its bin) or picks
 another cube. The robots' bodies are then checked, sample by sample, against the URDF geometry
-(app.collision): the zone is the rule, the check is the proof.
+(app.world.collision): the zone is the rule, the check is the proof.
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from app.problem import Problem
+from app.planning.problem import Problem
 
 # m along the belt around the swept link origins: half the widest link (scara4's 0.11 m shoulder,
 # gantry4's 0.12 m carriage) plus the 10 mm clearance and a few mm for the poses between samples

@@ -1,7 +1,7 @@
 """Independent check of a robot program: replays its trajectory with yourdfpy FK against the moving cubes.
 
 Nothing here shares code with the planner's model of the world: not the planner, the problem tables,
-the simulator, placo, nor app.scene or app.frames. The cell is read straight from the scene the program
+the simulator, placo, nor app.world.scene or app.world.frames. The cell is read straight from the scene the program
 carries (validated against the scene file format's JSON Schema, nothing more), and the cubes' motion
 on the belt, the belt frame and the base pose are worked out below, from the file formats alone, so a
 bug in the planner's world model cannot hide itself by passing through the same code twice. The
@@ -10,7 +10,7 @@ path: its robot.json and URDF) are the whole input; with `reference` the scene i
 the real scene file. The program's URDF must be that model's: limits are always checked against the
 model itself. Each failed check is one line of text. In a cell of several robots a program lists the
 cubes other robots grip (summary.taken_elsewhere): each leaves the belt at its t_grip, and this program
-must neither grip it nor start an approach onto it from then on; app.verify_cell checks the cell whole.
+must neither grip it nor start an approach onto it from then on; app.verify.cell checks the cell whole.
 """
 
 from __future__ import annotations
@@ -24,13 +24,13 @@ from typing import Any
 import numpy as np
 import yourdfpy
 
-from app.collision import through_joint
 from app.errors import SceneError, SortCellError
-from app.jsonio import read_json, schema_error
-from app.paths import REPO_ROOT, ROBOTS_DIR
-from app.program import CELL_FORMAT, ProgramError, validate_program
+from app.io.strict_json import read_json, schema_error
+from app.paths import DATA_ROOT, ROBOTS_DIR, SCHEMAS_DIR
+from app.programs.format import CELL_FORMAT, ProgramError, validate_program
+from app.world.collision import through_joint
 
-SCENE_SCHEMA = Path(__file__).parent / "schemas" / "scene.schema.json"  # the scene file format, sortcell.scene/1
+SCENE_SCHEMA = SCHEMAS_DIR / "scene.schema.json"  # the scene file format, sortcell.scene/1
 GRIP_TOL = 2e-3  # m: tool origin to the centre of the cube's top face at a grip and while tracking
 TOOL_DOWN_TOL = math.radians(1.0)  # rad: tool frame's z axis to world -z at a grip and while tracking
 CLEAR_TOL = 0.5e-3  # m: how far the tool may dip below a cube's top face inside its footprint (IK noise)
@@ -48,7 +48,7 @@ MODEL_NAME = re.compile(r"[A-Za-z0-9_-]+")  # robot.model: a plain folder name o
 def _shown(path: Path) -> str:
     """`path` relative to the repository root when it lies inside it."""
     try:
-        return path.relative_to(REPO_ROOT).as_posix()
+        return path.relative_to(DATA_ROOT).as_posix()
     except ValueError:
         return str(path)
 
@@ -98,7 +98,7 @@ def _load_model(rob: dict[str, Any], source: str) -> tuple[dict[str, Any], Path]
         raise ProgramError(f"{source}: robot.model: {_shown(spec_path)} is not a robot description with a urdf")
     try:
         expected = (folder / urdf_name).resolve()
-        given = (REPO_ROOT / rob["urdf"]).resolve()
+        given = (DATA_ROOT / rob["urdf"]).resolve()
     except (OSError, ValueError) as exc:  # e.g. a NUL byte in the path
         raise ProgramError(f"{source}: robot.urdf: {rob['urdf']!r} is not a usable path: {exc}") from None
     if given != expected:
@@ -842,7 +842,7 @@ def verify_program(
     reference: dict[str, Any] | None = None,
     reference_source: str = "<scene>",
 ) -> list[str]:
-    """Replay a program (a dict that passed `app.program.validate_program`); one line per failed check.
+    """Replay a program (a dict that passed `app.programs.format.validate_program`); one line per failed check.
 
     An empty list means the program is valid. `reference`, a parsed sortcell.scene/1 file (named
     `reference_source`), is the real cell: the program's scene must match it, or the first difference
@@ -878,8 +878,8 @@ def verify_program(
 def check_cell_programs(
     scene_dict: dict[str, Any], programs: dict[str, dict[str, Any]], **options: Any
 ) -> list[str]:
-    """Failures across the programs of a cell of several robots: `app.verify_cell.check_cell_programs`."""
-    from app.verify_cell import check_cell_programs as check  # it builds on this module
+    """Failures across the programs of a cell of several robots: `app.verify.cell.check_cell_programs`."""
+    from app.verify.cell import check_cell_programs as check  # it builds on this module
 
     return check(scene_dict, programs, **options)
 
@@ -887,7 +887,7 @@ def check_cell_programs(
 def verify_file(path: str | Path, *, scene: str | Path | None = None) -> tuple[int, list[str]]:
     """Verify a program file, against the real scene file `scene` if given; (exit code, lines) for the CLI.
 
-    A cell manifest (format sortcell.cell/1) is verified as a whole by `app.verify_cell.verify_cell_file`.
+    A cell manifest (format sortcell.cell/1) is verified as a whole by `app.verify.cell.verify_cell_file`.
 
     0: valid, no lines. 1: one line per failed check. 2: the program or the scene file is unreadable,
     malformed or cannot be replayed; one line naming the file and the field.
@@ -897,7 +897,7 @@ def verify_file(path: str | Path, *, scene: str | Path | None = None) -> tuple[i
         if isinstance(raw, dict) and raw.get("format") == CELL_FORMAT:
             if scene is not None:
                 raise ProgramError(f"--scene: a cell manifest ({path}) carries its own scene; give no --scene")
-            from app.verify_cell import verify_cell_file  # it builds on this module
+            from app.verify.cell import verify_cell_file  # it builds on this module
 
             return verify_cell_file(path, raw)
         validate_program(raw, source=str(path))

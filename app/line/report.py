@@ -5,7 +5,7 @@ can recompute every KPI from the report's `cubes` list, so the headline figures 
 the log they summarise. The time base of every rate is the run's simulated span, `sim_s`: from t = 0
 until the last cube's outcome is decided and the arm is free again (the latest `t_outcome` or `t_free`
 of any cube), drain included. Nothing here plans: the hindsight optimum is solved by the caller and
-handed in (app.line.hindsight_value).
+handed in (app.line.engine.hindsight_value).
 """
 
 from __future__ import annotations
@@ -18,10 +18,11 @@ from typing import Any
 
 import numpy as np
 
-from app.line import LineRun
+from app.line.engine import LineRun
+from app.paths import SCHEMAS_DIR
 
 REPORT_FORMAT = "sortcell.line-report/1"
-SCHEMA_PATH = Path(__file__).parent / "schemas" / "line-report.schema.json"
+SCHEMA_PATH = SCHEMAS_DIR / "line-report.schema.json"
 TIME_DECIMALS = 6  # s: the cube log's times to the microsecond (the planning grid is 5 ms at its finest)
 RATE_WINDOW_S = 60.0  # picks and value per minute over the time series use a sliding minute
 SERIES_STEPS_S = (1, 2, 5, 10, 20, 30, 60, 120, 300, 600, 1800, 3600)  # the time series' possible steps
@@ -239,7 +240,7 @@ def _motion(run: LineRun) -> str:
     """The profile that timed the run's moves: the one asked for, or the robot's own default."""
     if run.settings.motion is not None:
         return run.settings.motion
-    from app.robot import load_robot
+    from app.world.robot import load_robot
 
     return load_robot(run.scene.robot.model).motion
 
@@ -278,7 +279,7 @@ def line_report(
 
 def report_schema_error(report: Any) -> str | None:
     """'field: message' where a report breaks app/schemas/line-report.schema.json, or None."""
-    from app.jsonio import schema_error
+    from app.io.strict_json import schema_error
 
     return schema_error(SCHEMA_PATH, report)
 
@@ -302,7 +303,7 @@ def _fed_by(report: Mapping[str, Any]) -> str:
 
 def summary_table(report: Mapping[str, Any]) -> str:
     """The report as the terminal shows it: a headline, recovery per material, rates, replans, hindsight."""
-    from app.report import columns
+    from app.experiments.report import columns
 
     k = report["kpi"]
     speed = report["sim_s"] / report["wall_s"] if report["wall_s"] > 0 else math.inf
@@ -422,7 +423,7 @@ def line_figure(report: Mapping[str, Any], colors: Mapping[str, str] | None = No
 
 def plot_line(path: str | Path, report: Mapping[str, Any], colors: Mapping[str, str] | None = None) -> None:
     """Write line_figure as PNG, atomically."""
-    from app.fileio import write_atomic
+    from app.io.files import write_atomic
 
     fig = line_figure(report, colors)
     write_atomic(path, lambda f: fig.savefig(f, format="png", dpi=110), binary=True)

@@ -3,7 +3,7 @@
 A line designer compares robots by their standard cycle (the vendors' figure: 25 mm up, 300 mm across,
 25 mm down, and back) and by picks per minute on a dense belt. Both are computed here from the robot's
 URDF and robot.json with the same IK and MoveJ timing the planner uses, so they are the numbers the
-planner will live with, not datasheet copies. Figures are per motion profile of `app.motion.MOTIONS`
+planner will live with, not datasheet copies. Figures are per motion profile of `app.world.motion.MOTIONS`
 (a dict keyed by profile name: "trapezoid", "jerk"), each timed by that profile's own MoveJs and tables.
 """
 
@@ -15,9 +15,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from app.errors import RobotError
-from app.kinematics import Kinematics
-from app.motion import MOTIONS, MotionProfile, motion_profile
-from app.robot import Robot, available_robots, load_robot
+from app.world.kinematics import Kinematics
+from app.world.motion import MOTIONS, MotionProfile, motion_profile
+from app.world.robot import Robot, available_robots, load_robot
 
 CYCLE_UP = 0.025  # m: the standard cycle's vertical moves
 CYCLE_ACROSS = 0.300  # m: its horizontal move
@@ -167,8 +167,8 @@ def dense_belt(robot: Robot, *, seed: int = DENSE_SEED) -> tuple[dict[str, list[
     for the belt to bring the first cube into reach, which a running line never does.
     """
     from app.planning import DEFAULT_PLANNER, run_planner
-    from app.problem import Problem, ProblemSettings
-    from app.scene import random_scene_dict, scene_from_dict
+    from app.planning.problem import Problem, ProblemSettings
+    from app.world.scene import random_scene_dict, scene_from_dict
 
     data = random_scene_dict(seed=seed, n_cubes=DENSE_CUBES, robot=robot.model, spacing=DENSE_SPACING)
     scene = scene_from_dict(data, source=data["name"])

@@ -33,12 +33,12 @@ from pathlib import Path
 from typing import IO, Any
 
 from app.errors import SortCellError
-from app.paths import REPO_ROOT
+from app.paths import DATA_ROOT, SCHEMAS_DIR
 
 SPEC_FORMAT = "sortcell.sweep/1"
 RESULTS_FORMAT = "sortcell.sweep-results/1"
-SPEC_SCHEMA = Path(__file__).parent / "schemas" / "sweep.schema.json"
-RESULTS_SCHEMA = Path(__file__).parent / "schemas" / "sweep-results.schema.json"
+SPEC_SCHEMA = SCHEMAS_DIR / "sweep.schema.json"
+RESULTS_SCHEMA = SCHEMAS_DIR / "sweep-results.schema.json"
 MAX_ROWS = 10_000  # combinations x seeds past this is a typo more often than a plan: --max-rows raises it
 RUN_KEYS = ("planner", "policy", "motion")  # grid keys that are arguments of run_line, not scene fields
 ROBOTS_KEY = "robots"  # a grid key: lists of robot ids, or n (the scene's first n robots)
@@ -78,15 +78,15 @@ class SweepSpec:
 
 def load_spec(path: str | Path) -> SweepSpec:
     """Read and validate a spec file; every problem raises SweepError naming the file and the field."""
-    from app.jsonio import read_json
+    from app.io.strict_json import read_json
 
     return spec_from_dict(read_json(path, SweepError), source=str(path), relative_to=Path(path).parent)
 
 
 def spec_from_dict(data: Any, *, source: str = "<sweep>", relative_to: Path | None = None) -> SweepSpec:
     """Validate a spec given as parsed JSON against its schema, its scene and its grid's keys and types."""
-    from app.jsonio import schema_error
-    from app.scene import SceneError, load_scene
+    from app.io.strict_json import schema_error
+    from app.world.scene import SceneError, load_scene
 
     if isinstance(data, dict) and ("count" in data) == ("duration" in data):
         raise SweepError(f"{source}: give exactly one of count (cubes fed) and duration (s of feed)")
@@ -121,14 +121,14 @@ def _resolve_scene(name: str, relative_to: Path | None) -> Path:
     if path.is_absolute():
         return path
     here = (relative_to or Path(".")) / path
-    return here if here.exists() or not (REPO_ROOT / path).exists() else REPO_ROOT / path
+    return here if here.exists() or not (DATA_ROOT / path).exists() else DATA_ROOT / path
 
 
 def _check_axis(key: str, values: Sequence[Any], scene: Any, source: str) -> None:
-    from app.jsonio import json_field, shown
-    from app.motion import MOTIONS
+    from app.io.strict_json import json_field, shown
+    from app.line.policy import POLICIES
     from app.planning import PLANNER_NAMES
-    from app.policy import POLICIES
+    from app.world.motion import MOTIONS
 
     where = f"{source}: {json_field(('grid', key))}"
     known = {"planner": PLANNER_NAMES, "policy": POLICIES, "motion": MOTIONS}
@@ -282,11 +282,11 @@ def run_row(task: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def _line_kpi(task: Mapping[str, Any], params: Mapping[str, Any], seed: int) -> dict[str, Any]:
-    from app.line import run_line
-    from app.line_report import line_report
+    from app.line.engine import run_line
+    from app.line.report import line_report
     from app.planning import DEFAULT_PLANNER
-    from app.problem import ProblemSettings
-    from app.scene import scene_from_dict
+    from app.planning.problem import ProblemSettings
+    from app.world.scene import scene_from_dict
 
     data = copy.deepcopy(task["scene"])
     for key, value in params.items():
@@ -393,7 +393,7 @@ def _run_pool(
 ) -> Generator[tuple[int, dict[str, Any]], None, None]:
     from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 
-    import app.line_report  # noqa: F401  (forked workers inherit the line's imports instead of each paying)
+    import app.line.report  # noqa: F401  (forked workers inherit the line's imports instead of each paying)
 
     pool = ProcessPoolExecutor(max_workers=min(workers, len(todo)))
     try:
@@ -468,7 +468,7 @@ def kpi_scalars(kpi: Mapping[str, Any], prefix: str = "") -> dict[str, KpiScalar
 def summarise(spec: SweepSpec, rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
     """Per combination (grid order): rows that ran, rows that failed, and per top-level KPI its mean and
     the half-width of its 95 % t-interval over the seeds (null below two values)."""
-    from app.experiment import t95
+    from app.experiments.compare import t95
 
     by_key: dict[str, list[Mapping[str, Any]]] = {}
     for r in rows:
@@ -496,7 +496,7 @@ def results_dict(spec: SweepSpec, rows_by_index: Mapping[int, Mapping[str, Any]]
 
 def results_schema_error(results: Any) -> str | None:
     """'field: message' where results break app/schemas/sweep-results.schema.json, or None."""
-    from app.jsonio import schema_error
+    from app.io.strict_json import schema_error
 
     return schema_error(RESULTS_SCHEMA, results)
 
@@ -507,7 +507,7 @@ def load_kept_rows(path: str | Path, spec: SweepSpec) -> dict[str, dict[str, Any
     No file: none. A file that is not sweep results, or of another spec, is refused (it is not
     overwritten by mistake).
     """
-    from app.jsonio import read_json
+    from app.io.strict_json import read_json
 
     path = Path(path)
     if not path.exists():
@@ -551,7 +551,7 @@ def run_sweep(
     on_row(rows done, rows in all) after each finished row. Ctrl-C writes what is done and raises
     SweepInterrupted.
     """
-    from app.fileio import write_json_atomic
+    from app.io.files import write_json_atomic
 
     options = options or SweepOptions()
     check_rows(spec, options.max_rows)
@@ -607,7 +607,7 @@ def _cell(v: Any) -> str:
 
 def summary_table(results: Mapping[str, Any], kpis: Sequence[str] = ("value", "recovery", "value_per_min")) -> str:
     """The summary as a terminal table: one line per combination, mean +- 95 % half-width per KPI."""
-    from app.report import columns
+    from app.experiments.report import columns
 
     keys = list(results["spec"]["grid"])
     head = [*keys, "n", "failed", *kpis]
@@ -642,7 +642,7 @@ def failed_rows(results: Mapping[str, Any]) -> list[str]:
 
 def write_csv(path: str | Path, results: Mapping[str, Any]) -> None:
     """One line per row: the grid's keys, seed, every KPI number flattened (a.b.c), then the error."""
-    from app.fileio import write_atomic
+    from app.io.files import write_atomic
 
     keys = list(results["spec"]["grid"])
     names: list[str] = []
@@ -676,7 +676,7 @@ def plot_axis_default(spec: SweepSpec) -> str:
 
 def check_plot(spec: SweepSpec, kpi: str, axis: str) -> None:
     """Refuse before running a plot of a KPI the line does not report, or along an axis the grid lacks."""
-    from app.line_report import kpi as line_kpi
+    from app.line.report import kpi as line_kpi
 
     known = [k for k, v in line_kpi([]).items() if not isinstance(v, dict)]
     if kpi not in known:
@@ -692,7 +692,7 @@ def plot_sweep(path: str | Path, results: Mapping[str, Any], *, kpi: str, axis: 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from app.fileio import write_atomic
+    from app.io.files import write_atomic
 
     axis_values = list(results["spec"]["grid"][axis])
     numeric = all(_is_number(v) for v in axis_values)

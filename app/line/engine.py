@@ -1,12 +1,12 @@
 """The sorting line: a deterministic discrete-event run of one to four robots on a fed, camera-watched belt.
 
 Whenever a robot is free it plans on the cubes the camera has seen that are neither claimed nor lost,
-from its real state (the bin it is at, the time it is free), by the line's policy (app.policy), and
+from its real state (the bin it is at, the time it is free), by the line's policy (app.line.policy), and
 commits only the first pick (rolling horizon); committing claims the cube for good, before the descent
 starts, so no other robot plans on it again. If that pick would leave no earlier than the next cube is
 seen, the robot waits for the sighting and replans instead: leaving later is still possible then, so
 waiting never loses the option. Where two robots reach the same stretch of belt, a pick may not hold that
-shared zone while another robot's pick holds it (app.interlock). Feeding stops at the run's duration (or
+shared zone while another robot's pick holds it (app.line.interlock). Feeding stops at the run's duration (or
 after `count` cubes) and the run drains until every fed cube is sorted or lost.
 
 Why a plain loop and not SimPy: the only events are "a robot is free" (the earliest of at most four
@@ -28,10 +28,8 @@ from typing import Any
 
 import numpy as np
 
-from app.collision import CLEARANCE_M
 from app.errors import SceneError
-from app.feed import arrival_time, cube_dict, detect_time, stream
-from app.interlock import (
+from app.line.interlock import (
     Hold,
     Zone,
     free_from,
@@ -41,12 +39,14 @@ from app.interlock import (
     shared_zones,
     zones_of_pick,
 )
+from app.line.policy import DEFAULT_POLICY, POLICIES, material_split, plan_alone, plan_together
 from app.planning import PLANNER_NAMES, PlannerError, run_planner
-from app.policy import DEFAULT_POLICY, POLICIES, material_split, plan_alone, plan_together
-from app.problem import HOME, Pick, Problem, ProblemSettings, Start
-from app.program import CELL_FORMAT, Program, compile_program
-from app.scene import Cube, Scene
-from app.simulate import Simulation, simulate
+from app.planning.problem import HOME, Pick, Problem, ProblemSettings, Start
+from app.planning.schedule import Simulation, simulate
+from app.programs.format import CELL_FORMAT, Program, compile_program
+from app.world.collision import CLEARANCE_M
+from app.world.feed import arrival_time, cube_dict, detect_time, stream
+from app.world.scene import Cube, Scene
 
 LINE_TRAJECTORY_DT = 0.02  # s: a 10-minute run's program stays a few MB (README, "The line")
 MAX_DURATION_S = 86_400.0  # a day: a longer run is a mistake, not a question
@@ -478,7 +478,7 @@ def check_layout(scene: Scene, settings: ProblemSettings | None = None) -> list[
 def _check_bodies(scene: Scene, reached: list[tuple[Problem, np.ndarray]]) -> None:
     """Refuse two robots whose bodies overlap at rest (home), and a bin one robot's arm passes through
     on its way (the poses of its probe picks: both MoveJs of picks across the belt, from every source)."""
-    from app.collision import Body, bodies_overlap_at, distance_to_box
+    from app.world.collision import Body, bodies_overlap_at, distance_to_box
 
     bodies = [
         Body(

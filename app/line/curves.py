@@ -1,6 +1,6 @@
 """A line report's KPIs as curves over time, for the line and robot by robot, and as one CSV.
 
-The curves are app.line_report.kpi_series at one point a second, from the report's cube log alone; the
+The curves are app.line.report.kpi_series at one point a second, from the report's cube log alone; the
 browser draws them up to its playback time and offers them as a download. Two runs compared (another
 policy or layout on the same stream) end at different times: `on_clock` puts a run on any time grid.
 """
@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from app.line_report import kpi_series
+from app.line.report import kpi_series
 
 CURVE_STEP_S = 1.0  # s: a point a second
 
@@ -43,7 +43,7 @@ def _floats(xs: Sequence[float | None]) -> np.ndarray:
 
 
 def kpi_curves(report: Mapping[str, Any], label: str) -> KpiCurves:
-    """The report's KPIs over time from its cube log (app.line_report.kpi_series), robot by robot too.
+    """The report's KPIs over time from its cube log (app.line.report.kpi_series), robot by robot too.
 
     A robot's curves count the cubes it sorted, over the same clock as the line's (every cube's span)."""
     cubes = list(report["cubes"])

@@ -2,7 +2,7 @@
 
 Why quantised: arrival times fall on the planning grid and lateral offsets and sizes on whole
 millimetres, so cubes at the same offset and size meet exactly the same points at grid times, shifted
-in time, and the problem reuses their IK (app.problem caches it by path). Every cube keeps the one
+in time, and the problem reuses their IK (app.planning.problem caches it by path). Every cube keeps the one
 motion law of a scene, p(t) = xyz + v t d: a cube that arrives at t_arrive has its centre at t = 0 a
 distance v t_arrive upstream of the belt start.
 """
@@ -14,7 +14,7 @@ import math
 import numpy as np
 
 from app.errors import SceneError
-from app.scene import FEED_QUANTUM, Cube, Scene
+from app.world.scene import FEED_QUANTUM, Cube, Scene
 
 MAX_FED = 100_000  # cubes in one stream: about 35 hours of the paper's feed
 
@@ -45,8 +45,8 @@ def stream(
     if count is not None and not (isinstance(count, int) and 1 <= count <= MAX_FED):
         raise SceneError(f"count must be a whole number from 1 to {MAX_FED:,}, got {count!r}")
     if grid_dt is None:
-        from app.problem import grid_dt_for
-        from app.robot import load_robot
+        from app.planning.problem import grid_dt_for
+        from app.world.robot import load_robot
 
         grid_dt = grid_dt_for(load_robot(scene.robot.model))
     seed = feed.seed if seed is None else seed

@@ -15,8 +15,8 @@ from dataclasses import dataclass, field
 from scipy import stats
 
 from app.planning import PLANNER_NAMES, PlannerError, PlanResult, run_planner
-from app.problem import Problem, ProblemSettings
-from app.scene import Scene
+from app.planning.problem import Problem, ProblemSettings
+from app.world.scene import Scene
 
 YARDSTICK = "exact"
 

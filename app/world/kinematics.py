@@ -14,8 +14,8 @@ import numpy as np
 import placo
 import yourdfpy
 
-from app.frames import T_world_base_from
-from app.robot import Robot
+from app.world.frames import T_world_base_from
+from app.world.robot import Robot
 
 # Convergence thresholds: tight, because sampled trajectories are differentiated twice.
 IK_POSITION_TOL = 1e-7  # m

@@ -2,13 +2,13 @@
 
 A line with one to four robots along a belt writes one sortcell.program/1 per robot and a manifest,
 cell.json, naming the several-robot scene, each robot's program file and the totals. Each program is
-valid alone (app.verify replays it); what only the cell as a whole can show is checked here: every
+valid alone (app.verify.program replays it); what only the cell as a whole can show is checked here: every
 program runs in the projection of the cell's scene for its robot, no cube is gripped by two robots
 nor approached after another robot took it, each program's summary.taken_elsewhere is exactly the
 others' grips, no two robots' bodies (with the cubes they carry) come within the clearance (coal, by
-app.collision, on a common time grid: a robot holds its last pose after its program ends), and the
+app.world.collision, on a common time grid: a robot holds its last pose after its program ends), and the
 totals add up. Like
-app.verify, nothing here shares code with the planner's model of the world.
+app.verify.program, nothing here shares code with the planner's model of the world.
 """
 
 from __future__ import annotations
@@ -21,11 +21,11 @@ from typing import Any
 
 import numpy as np
 
-from app.collision import CLEARANCE_M, Body, Payload, min_distance
 from app.errors import SortCellError
-from app.jsonio import read_json, schema_error
-from app.program import CELL_FORMAT, ProgramError, load_program
-from app.verify import (
+from app.io.strict_json import read_json, schema_error
+from app.paths import SCHEMAS_DIR
+from app.programs.format import CELL_FORMAT, ProgramError, load_program
+from app.verify.program import (
     EXIT_INVALID,
     EXIT_MALFORMED,
     EXIT_VALID,
@@ -35,8 +35,9 @@ from app.verify import (
     _scene_difference,
     verify_program,
 )
+from app.world.collision import CLEARANCE_M, Body, Payload, min_distance
 
-CELL_SCHEMA = Path(__file__).parent / "schemas" / "cell.schema.json"
+CELL_SCHEMA = SCHEMAS_DIR / "cell.schema.json"
 ROBOT_ID = re.compile(r"[A-Za-z0-9_-]{1,32}")
 MAX_ROBOTS = 4
 CLEARANCE_TOL = 1e-9  # m: float slack on the clearance
@@ -267,7 +268,7 @@ def check_cell_programs(
     its robot ids to that robot's program (a dict as `Program.to_dict` gives, or a validated file). Checks
     the projections, the claims (no cube gripped twice, no approach onto a cube another robot already
     took, taken_elsewhere exact) and the clearance between every pair of robots; not each program
-    alone (`app.verify.verify_program` does that). Raises CellError when the scene or the ids are
+    alone (`app.verify.program.verify_program` does that). Raises CellError when the scene or the ids are
     malformed, ProgramError when a program's robot model cannot be read.
     """
     robots = _robots_of(scene_dict, "scene")

@@ -19,10 +19,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from app.errors import SceneError
-from app.kinematics import Kinematics
-from app.motion import check_motion, motion_profile, require_jerk_limits
-from app.robot import Robot, load_robot
-from app.scene import ON_BELT_TOL, Cube, Scene
+from app.world.kinematics import Kinematics
+from app.world.motion import check_motion, motion_profile, require_jerk_limits
+from app.world.robot import Robot, load_robot
+from app.world.scene import ON_BELT_TOL, Cube, Scene
 
 HOME = 0  # source index of the home pose; bin b is source b + 1
 # Belt tracking near the edge of the workspace can need fast joint motion for a slow tool: a pick
@@ -42,7 +42,7 @@ class ProblemSettings:
     """How finely the planner discretises contact times, and which motion profile times the moves."""
 
     grid_dt: float | None = None  # s; None: the robot's own grid (`grid_dt_for`)
-    motion: str | None = None  # "trapezoid" or "jerk" (app.motion); None: the robot's default
+    motion: str | None = None  # "trapezoid" or "jerk" (app.world.motion); None: the robot's default
 
     def __post_init__(self) -> None:
         if self.motion is not None:
@@ -435,7 +435,7 @@ class Problem:
         factors (cubic: speed 1.5 h/T, acceleration 6 h/T^2); the horizontal ramp-in by its peak
         acceleration (cubic: 4 v/T). Trapezoid mode keeps this estimate as it always was. Jerk mode
         bounds the chain rule of q(s(t)) along the belt with the quintic ramps' peaks
-        (`app.timing.QUINTIC_RAMPS`: height 15/8, 10/sqrt(3), 60; along the belt 1.512, 3.9402, 36),
+        (`app.world.timing.QUINTIC_RAMPS`: height 15/8, 10/sqrt(3), 60; along the belt 1.512, 3.9402, 36),
         and bounds the jerk as well.
         """
         dt, T = self.dt, self.robot.approach_time_s

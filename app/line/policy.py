@@ -18,8 +18,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from app.planning import PlannerError, run_planner
-from app.problem import Pick, Problem
-from app.scene import Scene
+from app.planning.problem import Pick, Problem
+from app.world.scene import Scene
 
 POLICIES = ("independent", "zones", "coordinated")
 DEFAULT_POLICY = "coordinated"  # with several robots; one robot has no choice to make

@@ -21,15 +21,15 @@ from typing import Any
 import numpy as np
 
 from app.errors import RobotError, SceneError
-from app.jsonio import read_json, schema_error, shown
-from app.paths import DEFAULT_SCENE, ROBOTS_DIR, SCENES_DIR
-from app.robot import resolve_robot_dir
+from app.io.strict_json import read_json, schema_error, shown
+from app.paths import DEFAULT_SCENE, ROBOTS_DIR, SCENES_DIR, SCHEMAS_DIR
+from app.world.robot import resolve_robot_dir
 
 SCENE_FORMAT = "sortcell.scene/2"  # what this version writes; it reads /1 files as batches
 SCENE_FORMATS = ("sortcell.scene/1", "sortcell.scene/2")
 MIX_TOL = 1e-6  # a feed's material shares must sum to 1 within this
 FEED_QUANTUM = 1e-3  # m: a feed's lateral offsets and sizes are whole millimetres (equal paths reuse IK)
-SCHEMA_PATH = Path(__file__).parent / "schemas" / "scene.schema.json"
+SCHEMA_PATH = SCHEMAS_DIR / "scene.schema.json"
 ON_BELT_TOL = 1e-3  # m: how far a cube's centre may sit off the belt's top surface or edges
 # s: the longest a cube may ride the whole belt (length / speed). A batch cycle of more than an hour is
 # not a cell but a mistake, and it bounds the planner's tables and a program's trajectory (samples).
@@ -140,7 +140,7 @@ class Cube:
 
 @dataclass(frozen=True, kw_only=True)
 class Feed:
-    """A seeded random stream of cubes entering at the belt start (app.feed draws it)."""
+    """A seeded random stream of cubes entering at the belt start (app.world.feed draws it)."""
 
     rate_per_s: float  # mean arrivals per second (Poisson); 0: none
     mix: dict[str, float]  # material -> share, summing to 1
@@ -576,7 +576,7 @@ def _feed(
         f"a cube of {size[1]:g} m must keep within {half:.4f} m of the belt's centre line",
     )  # fmt: skip
     rate = float(fd["rate_per_s"])
-    # Cubes enter one after another with an along-belt gap of their mean size plus 1 mm (app.feed): a
+    # Cubes enter one after another with an along-belt gap of their mean size plus 1 mm (app.world.feed): a
     # rate above what the belt can carry so would only pile up arrivals that never enter.
     capacity = conveyor.speed / (size[0] + FEED_QUANTUM)
     if rate > capacity:

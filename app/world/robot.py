@@ -12,9 +12,9 @@ import numpy as np
 import yourdfpy
 
 from app.errors import RobotError
-from app.jsonio import read_json, shown
-from app.motion import MOTIONS
+from app.io.strict_json import read_json, shown
 from app.paths import ROBOTS_DIR
+from app.world.motion import MOTIONS
 
 KINEMATIC_TYPES = ("articulated", "scara", "cartesian")
 MODEL_NAME = re.compile(r"[A-Za-z0-9_-]+")  # a robot of robots/ is named by its plain folder name

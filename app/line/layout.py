@@ -7,11 +7,11 @@ engine accepts, with no UI and no run: pure data in, pure data out (the base is 
 
 Placement rule: robot k keeps the base's placement k (and its bins) when the base has a k-th robot of
 that model and every robot before it was kept too (or it still starts a gap after the one before).
-Otherwise it stands as in its model's own cell (`app.scene.cell_for`): base and bins keep their offsets
+Otherwise it stands as in its model's own cell (`app.world.scene.cell_for`): base and bins keep their offsets
 from the belt's centre line, shifted along the belt so that its footprint starts `GAP_M` after the
 previous robot's ends. A footprint is the stretch of belt (m along it) that the robot's base, its bins
 and its arm sweep over (every link origin on the probe picks the engine itself uses,
-`app.interlock.reach_stretch`), so footprints that do not overlap leave no bin of one robot where
+`app.line.interlock.reach_stretch`), so footprints that do not overlap leave no bin of one robot where
 another's arm goes, and no shared zone needs the interlock. The belt is lengthened so that the last
 robot's footprint ends `END_MARGIN_M` before the belt's end.
 """
@@ -28,9 +28,9 @@ from typing import Any
 import numpy as np
 
 from app.errors import SceneError
-from app.jsonio import shown
-from app.robot import available_robots
-from app.scene import SCENE_FORMAT, Scene, cell_for, load_scene, scene_from_dict
+from app.io.strict_json import shown
+from app.world.robot import available_robots
+from app.world.scene import SCENE_FORMAT, Scene, cell_for, load_scene, scene_from_dict
 
 MAX_ROBOTS = 4
 # What a UI may offer (units: m/s, cubes/s); the camera's range is 0 to the belt's length (camera_range).
@@ -41,7 +41,7 @@ LAYOUT_RANGES: dict[str, tuple[float, float]] = {
 }
 # m between one robot's footprint and the next's. Measured on line.json at 0.1 m/s over all nine pairs of
 # models (run_line, greedy, 5 cubes): every pair passes from a gap of 0 on; at -0.05 m two gantries'
-# frames overlap at rest. 0.05 m keeps bodies five times the collision clearance (app.collision, 10 mm)
+# frames overlap at rest. 0.05 m keeps bodies five times the collision clearance (app.world.collision, 10 mm)
 # apart along the belt, and no two robots share a zone (the interlock never has to wait).
 GAP_M = 0.05
 END_MARGIN_M = 0.3  # m of belt left after the last robot's footprint
@@ -248,9 +248,9 @@ def footprint(entry: Mapping[str, Any], data: Mapping[str, Any]) -> tuple[float,
 @lru_cache(maxsize=256)
 def _footprint_local(key: str) -> tuple[float, float]:
     """[lo, hi] m along the belt relative to the robot's base, for footprint's json key."""
-    from app.interlock import reach_poses, reach_stretch
-    from app.line import probe_cubes
-    from app.problem import Problem, ProblemSettings
+    from app.line.engine import probe_cubes
+    from app.line.interlock import reach_poses, reach_stretch
+    from app.planning.problem import Problem, ProblemSettings
 
     spec = json.loads(key)
     conveyor = dict(spec["conveyor"])
@@ -295,7 +295,7 @@ def _body_span(
     reaches past its links' origins)."""
     import coal
 
-    from app.collision import Body
+    from app.world.collision import Body
 
     body = Body(urdf_path, base_xyz=entry["base_xyz"], base_yaw=float(entry["base_yaw"]), joint_names=joint_names)
     start, d, _ = _belt_frame(conveyor)

@@ -5,7 +5,7 @@ A profile answers two questions about a rest-to-rest synchronised MoveJ: how lon
 (`sample`, for the trajectory). It also names the belt-tracking ramps that join it: a profile without a
 jump in acceleration needs ramps without one too.
 
-- "trapezoid": per-joint trapezoidal velocity (RoboDK's cycle-time model), `app.timing`; cubic ramps.
+- "trapezoid": per-joint trapezoidal velocity (RoboDK's cycle-time model), `app.world.timing`; cubic ramps.
 - "jerk": the time-optimal jerk-limited profile of ruckig (all joints finish together), quintic ramps
   that start and end with zero acceleration. Ruckig is the well-kept library for exactly this: the
   profile is never written by hand here.
@@ -20,10 +20,10 @@ import ruckig
 from ruckig import Trajectory
 
 from app.errors import RobotError, SortCellError
-from app.timing import CUBIC_RAMPS, QUINTIC_RAMPS, Ramps, movej_duration, sample_movej
+from app.world.timing import CUBIC_RAMPS, QUINTIC_RAMPS, Ramps, movej_duration, sample_movej
 
 if TYPE_CHECKING:
-    from app.robot import Robot
+    from app.world.robot import Robot
 
 MOTIONS = ("trapezoid", "jerk")  # the first is the default of a robot.json without "motion"
 _RUCKIG_OK = (ruckig.Result.Working, ruckig.Result.Finished)

@@ -27,7 +27,8 @@ from tqdm import tqdm
 
 import app.line.engine as line_mod
 from app.experiments.report import columns
-from app.line.engine import hindsight_value, run_line
+from app.line.engine import run_line
+from app.line.hindsight import hindsight_value
 from app.paths import SCENES_DIR
 from app.planning import DEFAULT_PLANNER, PLANNER_NAMES, PlannerError, run_planner
 from app.planning.problem import Problem, Start

@@ -25,7 +25,8 @@ import numpy as np
 from tqdm import tqdm
 
 from app.experiments.report import columns
-from app.line.engine import hindsight_value, run_line
+from app.line.engine import run_line
+from app.line.hindsight import hindsight_value
 from app.line.policy import POLICIES
 from app.paths import SCENES_DIR
 from app.planning import PlannerError

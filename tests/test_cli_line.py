@@ -7,12 +7,12 @@ import jsonschema
 import pytest
 
 from app.cli.main import main
-from app.paths import DATA_ROOT, SCENES_DIR
+from app.paths import SCENES_DIR, SCHEMAS_DIR
 from app.verify.program import verify_file
 
 LINE_SCENE = str(SCENES_DIR / "line.json")
 PAPER_SCENE = str(SCENES_DIR / "paper.json")
-SCHEMA = json.loads((DATA_ROOT / "app" / "schemas" / "line-report.schema.json").read_text())
+SCHEMA = json.loads((SCHEMAS_DIR / "line-report.schema.json").read_text())
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 

@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 
 from app.errors import SceneError
-from app.line.engine import hindsight_value, line_program, run_line
+from app.line.engine import line_program, run_line
+from app.line.hindsight import hindsight_value
 from app.paths import SCENES_DIR
 from app.verify.program import verify_program
 from app.world.scene import scene_from_dict

@@ -183,7 +183,7 @@ def test_the_report_gives_each_robots_kpis_from_the_cube_log_and_keeps_its_schem
 @pytest.fixture(scope="module")
 def small_streams(line2):
     """Twelve streams of ten cubes: each policy's value and the exact cell yardstick (every cube known at 0)."""
-    from app.line.engine import hindsight_value
+    from app.line.hindsight import hindsight_value
 
     out = []
     for seed in range(12):

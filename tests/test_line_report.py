@@ -8,8 +8,8 @@ import jsonschema
 import pytest
 
 from app.line.engine import run_line
+from app.line.hindsight import Hindsight
 from app.line.report import (
-    Hindsight,
     kpi,
     kpi_series,
     line_report,
@@ -17,11 +17,11 @@ from app.line.report import (
     report_schema_error,
     summary_table,
 )
-from app.paths import DATA_ROOT, SCENES_DIR
+from app.paths import SCENES_DIR, SCHEMAS_DIR
 from app.world.scene import scene_from_dict
 
 LINE = json.loads((SCENES_DIR / "line.json").read_text())
-SCHEMA = json.loads((DATA_ROOT / "app" / "schemas" / "line-report.schema.json").read_text())
+SCHEMA = json.loads((SCHEMAS_DIR / "line-report.schema.json").read_text())
 WALL_FIELDS = ("wall_s",)  # and the replans' measured times
 MEASURED_REPLAN_FIELDS = ("p50_ms", "p99_ms", "max_ms", "over_budget")
 

@@ -14,11 +14,11 @@ from app.cli.main import main
 from app.experiments.sweep import SweepOptions, SweepSpec, check_rows, run_sweep, spec_from_dict, write_csv
 from app.line.engine import run_line
 from app.line.report import line_report
-from app.paths import DATA_ROOT, SCENES_DIR
+from app.paths import DATA_ROOT, SCENES_DIR, SCHEMAS_DIR
 from app.world.scene import scene_from_dict
 
 LINE = json.loads((SCENES_DIR / "line.json").read_text())
-RESULTS_SCHEMA = json.loads((DATA_ROOT / "app" / "schemas" / "sweep-results.schema.json").read_text())
+RESULTS_SCHEMA = json.loads((SCHEMAS_DIR / "sweep-results.schema.json").read_text())
 SPEC = {
     "format": "sortcell.sweep/1",
     "scene": "scenes/line.json",

@@ -375,26 +375,14 @@ def _fed(args: argparse.Namespace) -> str:
 
 
 def _line_once(args: argparse.Namespace, scene) -> int:
-    from app.line.engine import hindsight_value, line_program, line_programs
-    from app.line.report import Hindsight, line_report, plot_line, summary_table
-    from app.planning import PlannerError
-    from app.planning.exact import MAX_CUBES
+    from app.line.engine import line_program, line_programs
+    from app.line.hindsight import hindsight as line_hindsight
+    from app.line.report import line_report, plot_line, summary_table
     from app.programs.format import Program
 
     run = _run_line(args, scene, args.policy, "line")
     several = len(run.robots) > 1
-    hindsight = None
-    if args.hindsight:
-        if len(run.cubes) > MAX_CUBES:
-            hindsight = Hindsight(
-                refused=f"exact: {len(run.cubes)} cubes fed is more than the {MAX_CUBES} it can solve; "
-                "use --count up to about 40"
-            )
-        else:
-            try:
-                hindsight = Hindsight(value=hindsight_value(run))
-            except PlannerError as exc:
-                hindsight = Hindsight(refused=str(exc))
+    hindsight = line_hindsight(run) if args.hindsight else None
     report = line_report(run, scene=args.scene, budget_ms=args.replan_budget_ms, hindsight=hindsight)
     programs: dict[str, Program] = {}
     if args.output:

@@ -40,7 +40,7 @@ from app.line.interlock import (
     zones_of_pick,
 )
 from app.line.policy import DEFAULT_POLICY, POLICIES, material_split, plan_alone, plan_together
-from app.planning import PLANNER_NAMES, PlannerError, run_planner
+from app.planning import PLANNER_NAMES, PlannerError
 from app.planning.problem import HOME, Pick, Problem, ProblemSettings, Start
 from app.planning.schedule import Simulation, simulate
 from app.programs.format import CELL_FORMAT, Program, compile_program
@@ -126,6 +126,11 @@ class LineRun:
             if r.id == robot_id:
                 return r
         raise SceneError(f"no robot {robot_id!r} in this run (robots: {', '.join(r.id for r in self.robots)})")
+
+    def clairvoyant_problem(self, robot_id: str) -> Problem:
+        """One robot's problem over the run's cubes, all known at t = 0, from home at 0, same grid and drops."""
+        scene = self.scene.for_robot(robot_id)
+        return Problem(scene, settings=self.settings, cubes=self.scene.cubes, drop_size=self.drop_size)
 
 
 class _Arm:
@@ -515,27 +520,6 @@ def _check_bodies(scene: Scene, reached: list[tuple[Problem, np.ndarray]]) -> No
                     )
 
 
-def _clairvoyant(run: LineRun, robot_id: str) -> Problem:
-    """One robot's problem over the run's cubes, all known at t = 0, from home at 0, same grid and drop poses."""
-    scene = run.scene.for_robot(robot_id)
-    return Problem(scene, settings=run.settings, cubes=run.scene.cubes, drop_size=run.drop_size)
-
-
-def hindsight_value(run: LineRun) -> float:
-    """The clairvoyant optimum on the run's cubes: no online run can beat it.
-
-    One robot: the exact planner (refuses past about 40 cubes of a paper-like stream). Several: the exact
-    cell yardstick (app.planning.cell.solve_cell_exact, a dozen cubes or so). Raises PlannerError past them.
-    """
-    if not run.scene.cubes:
-        return 0.0
-    if len(run.robots) == 1:
-        return float(run_planner(_clairvoyant(run, run.robots[0].id), "exact").value)
-    from app.planning.cell import solve_cell_exact
-
-    return float(solve_cell_exact([_clairvoyant(run, r.id) for r in run.robots]).value)
-
-
 def line_simulation(run: LineRun, robot_id: str, *, dt: float = LINE_TRAJECTORY_DT) -> Simulation:
     """One robot's whole run, simulated by the batch path over every fed cube (its sampled trajectory).
 
@@ -545,7 +529,7 @@ def line_simulation(run: LineRun, robot_id: str, *, dt: float = LINE_TRAJECTORY_
     That is checked here.
     """
     mine = run.robot_run(robot_id)
-    problem = _clairvoyant(run, robot_id)
+    problem = run.clairvoyant_problem(robot_id)
     order = [problem.cube_index(cid) for cid in mine.order]
     sim = simulate(problem, order, dt, not_before=mine.starts)
     picks = sim.decoded.picks
@@ -637,7 +621,6 @@ __all__ = [
     "RobotRun",
     "cell_manifest",
     "check_layout",
-    "hindsight_value",
     "line_program",
     "line_programs",
     "line_simulation",

@@ -5,20 +5,20 @@ can recompute every KPI from the report's `cubes` list, so the headline figures 
 the log they summarise. The time base of every rate is the run's simulated span, `sim_s`: from t = 0
 until the last cube's outcome is decided and the arm is free again (the latest `t_outcome` or `t_free`
 of any cube), drain included. Nothing here plans: the hindsight optimum is solved by the caller and
-handed in (app.line.engine.hindsight_value).
+handed in (app.line.hindsight).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from app.line.engine import LineRun
+from app.line.hindsight import Hindsight
 from app.paths import SCHEMAS_DIR
 
 REPORT_FORMAT = "sortcell.line-report/1"
@@ -27,14 +27,6 @@ TIME_DECIMALS = 6  # s: the cube log's times to the microsecond (the planning gr
 RATE_WINDOW_S = 60.0  # picks and value per minute over the time series use a sliding minute
 SERIES_STEPS_S = (1, 2, 5, 10, 20, 30, 60, 120, 300, 600, 1800, 3600)  # the time series' possible steps
 SERIES_MAX_POINTS = 200  # a series step is the smallest of SERIES_STEPS_S giving at most this many points
-
-
-@dataclass(frozen=True, kw_only=True)
-class Hindsight:
-    """The clairvoyant optimum of a run, or why it was not solved (the exact planner refused)."""
-
-    value: float | None = None
-    refused: str | None = None
 
 
 def _t(x: float | None) -> float | None:
@@ -432,7 +424,6 @@ def plot_line(path: str | Path, report: Mapping[str, Any], colors: Mapping[str, 
 __all__ = [
     "REPORT_FORMAT",
     "SCHEMA_PATH",
-    "Hindsight",
     "cube_log",
     "kpi",
     "kpi_series",

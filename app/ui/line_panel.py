@@ -14,6 +14,7 @@ import numpy as np
 import viser
 
 from app.line.curves import on_clock
+from app.line.hindsight import hindsight_limit
 from app.line.policy import DEFAULT_POLICY, POLICIES
 from app.planning import DEFAULT_PLANNER, PLANNER_NAMES
 from app.ui.controls import (
@@ -30,7 +31,7 @@ from app.ui.controls import (
     comparison_choices,
 )
 from app.ui.line_board import NO_LINE_RUN
-from app.ui.line_work import LineOutcome, hindsight_limit
+from app.ui.line_work import LineOutcome
 from app.ui.widgets import StatusPanel, number_text, set_value
 from app.world.motion import MOTIONS
 from app.world.scene import Scene

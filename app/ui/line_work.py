@@ -19,10 +19,10 @@ import numpy as np
 from app.errors import SceneError
 from app.line.cell_folder import cell_folder_zip
 from app.line.curves import KpiCurves, kpi_curves
-from app.line.engine import LineRun, check_layout, hindsight_value, line_programs, line_simulation, run_line
+from app.line.engine import LineRun, check_layout, line_programs, line_simulation, run_line
+from app.line.hindsight import hindsight as line_hindsight
 from app.line.layout import line_layout
-from app.line.report import Hindsight, line_report
-from app.planning import PlannerError
+from app.line.report import line_report
 from app.planning.problem import Problem, ProblemSettings
 from app.programs.format import Program
 from app.ui.controls import NO_COMPARISON, LineSettings
@@ -31,16 +31,6 @@ from app.world.robot import load_robot
 from app.world.scene import Scene, load_scene, scene_from_dict
 
 StatusCallback = Callable[[str, float], None]
-
-# The page's hindsight bound stops here: the exact DP of one robot solves a camera's horizon of a paper-like
-# stream in about a second up to 40 cubes; the exact cell yardstick of several robots refuses past 14.
-HINDSIGHT_MAX_CUBES = {1: 40, "several": 14}
-
-
-def hindsight_limit(n_robots: int) -> int:
-    """Most cubes fed for which the page computes the hindsight bound of a line of n robots."""
-    return HINDSIGHT_MAX_CUBES[1] if n_robots == 1 else HINDSIGHT_MAX_CUBES["several"]
-
 
 def line_files(files: Mapping[str, Path]) -> dict[str, Path]:
     """The scene choices that are lines: the files with a feed (scenes/line*.json and any other)."""
@@ -169,22 +159,9 @@ def _one_run(
     )
 
 
-def _hindsight(run: LineRun) -> Hindsight:
-    limit = hindsight_limit(len(run.robots))
-    if len(run.cubes) > limit:
-        robots = "one robot" if len(run.robots) == 1 else f"{len(run.robots)} robots"
-        return Hindsight(
-            refused=f"{len(run.cubes)} cubes fed: the exact bound of {robots} stops at {limit} (run a shorter one)"
-        )
-    try:
-        return Hindsight(value=hindsight_value(run))
-    except PlannerError as exc:
-        return Hindsight(refused=str(exc))
-
-
 def _view(run: LineRun, scene_label: str, hindsight: bool) -> LineRunView:
     label = _label(run)
-    report = line_report(run, scene=scene_label, hindsight=_hindsight(run) if hindsight else None)
+    report = line_report(run, scene=scene_label, hindsight=line_hindsight(run) if hindsight else None)
     return LineRunView(label=label, run=run, report=report, curves=kpi_curves(report, label))
 
 

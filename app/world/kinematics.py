@@ -11,8 +11,6 @@ import math
 from collections import OrderedDict
 
 import numpy as np
-import placo
-import yourdfpy
 
 from app.world.frames import T_world_base_from
 from app.world.robot import Robot
@@ -48,6 +46,9 @@ class Kinematics:
         self.T_world_base = T_world_base_from(np.asarray(base_xyz, dtype=float), float(base_yaw))
         self._R_base_world = self.T_world_base[:3, :3].T
         self._p_world_base = self.T_world_base[:3, 3].copy()
+
+        import placo  # here, not at import: a command that never solves IK should not pay for loading it
+        import yourdfpy
 
         self._placo = placo.RobotWrapper(str(robot.urdf_path), placo.Flags.ignore_collisions)
         self._solver = placo.KinematicsSolver(self._placo)

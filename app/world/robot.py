@@ -9,7 +9,6 @@ from pathlib import Path
 from typing import TypeGuard
 
 import numpy as np
-import yourdfpy
 
 from app.errors import RobotError
 from app.io.strict_json import read_json, shown
@@ -152,6 +151,8 @@ def load_robot(name: str, robots_dir: Path = ROBOTS_DIR, *, relative_to: Path | 
         raise RobotError(f"{where}: urdf: must be a path inside the robot's folder, got {shown(str(urdf_name))}")
     urdf_path = directory / urdf_name
     try:
+        import yourdfpy  # here, not at import: the command line's start-up stays light
+
         urdf = yourdfpy.URDF.load(str(urdf_path), load_meshes=False, build_collision_scene_graph=False)
     except Exception as exc:  # yourdfpy raises many kinds; all mean "unusable URDF"
         reason = " ".join(str(exc).split())  # one line, whatever the XML parser said

@@ -15,12 +15,14 @@ from app.errors import RobotError, SceneError
 from app.experiments.catalog import robots_table, standard_cycle
 from app.paths import ROBOTS_DIR, SCENES_DIR
 from app.planning import PLANNER_NAMES, run_planner
-from app.planning.problem import Problem, grid_dt_for
+from app.planning.problem import Problem
 from app.planning.schedule import simulate
-from app.programs.format import compile_program
+from app.programs.compile import compile_program
 from app.verify.program import verify_program
+from app.world.grid import grid_dt_for
 from app.world.robot import available_robots, load_robot
-from app.world.scene import cell_for, load_scene, random_scene_dict, scene_from_dict
+from app.world.random_scene import cell_for, random_scene_dict
+from app.world.scene_file import load_scene, scene_from_dict
 from tests.conftest import ROBOTS, paper_problem
 from tests.golden.regenerate import GOLDENS, PLANNER, arrival_order, golden_view, paper_program_dict
 from tests.independent import assert_close_to_golden

@@ -45,7 +45,7 @@ def stream(
     if count is not None and not (isinstance(count, int) and 1 <= count <= MAX_FED):
         raise SceneError(f"count must be a whole number from 1 to {MAX_FED:,}, got {count!r}")
     if grid_dt is None:
-        from app.planning.problem import grid_dt_for
+        from app.world.grid import grid_dt_for
         from app.world.robot import load_robot
 
         grid_dt = grid_dt_for(load_robot(scene.robot.model))

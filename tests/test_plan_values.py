@@ -5,7 +5,7 @@ import pytest
 
 from app.planning import PLANNER_NAMES, run_planner
 from app.planning.schedule import simulate
-from app.programs.format import compile_program
+from app.programs.compile import compile_program
 from app.verify.program import verify_program
 from tests.conftest import random_problem
 from tests.independent import GRID_DT, trapezoid_movej_time

@@ -246,7 +246,8 @@ def test_every_planner_handles_scenes_of_a_few_cubes_and_the_ga_finds_their_opti
 @pytest.mark.parametrize("scale", [1e-6, 1e3, 3e5])  # values within the format's [1e-6, 1e6] points
 def test_the_ga_compares_value_first_whatever_the_scale_of_the_values(scale):
     from app.planning.problem import Problem
-    from app.world.scene import random_scene_dict, scene_from_dict
+    from app.world.random_scene import random_scene_dict
+    from app.world.scene_file import scene_from_dict
 
     data = random_scene_dict(seed=3, n_cubes=9)
     for material in data["materials"].values():
@@ -465,7 +466,8 @@ def test_order_crossover_keeps_a_slice_of_the_first_parent_chosen_uniformly_amon
 
 def test_our_ga_compares_value_first_when_one_material_is_worth_a_million_times_another():
     from app.planning.problem import Problem
-    from app.world.scene import random_scene_dict, scene_from_dict
+    from app.world.random_scene import random_scene_dict
+    from app.world.scene_file import scene_from_dict
 
     for seed in (3, 4, 5):
         data = random_scene_dict(seed=seed, n_cubes=9)
@@ -534,7 +536,8 @@ def test_exacts_work_budget_counts_every_state_and_cube_pair_it_tries_in_all():
 
 def test_sequential_follows_the_belt_not_the_order_cubes_are_listed_in_the_file():
     from app.planning.problem import Problem
-    from app.world.scene import random_scene_dict, scene_from_dict
+    from app.world.random_scene import random_scene_dict
+    from app.world.scene_file import scene_from_dict
 
     data = random_scene_dict(seed=23, n_cubes=9)
     data["cubes"] = data["cubes"][::-1]  # the file now lists the most upstream cube first

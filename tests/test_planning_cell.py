@@ -14,7 +14,8 @@ from app.planning import run_planner
 from app.planning.base import PlannerError
 from app.planning.cell import LINE_OPTIONS, CellGAOptions, independent_plan, plan_cell, solve_cell_exact
 from app.planning.problem import Problem, ProblemSettings, Start
-from app.world.scene import load_scene, random_scene_dict, scene_from_dict
+from app.world.random_scene import random_scene_dict
+from app.world.scene_file import load_scene, scene_from_dict
 
 # The scara4's reach along the belt is 0.31-0.55 m long depending on the lane (the cube's lateral offset).
 ADJACENT = 0.45  # m: the downstream reach starts about where the upstream one ends (far lane: a gap)
@@ -286,7 +287,7 @@ def neighbours(seqs: list[list[int]], n: int):
     ],
 )
 def test_the_climb_ends_where_no_single_move_written_out_by_hand_improves_the_plan(seed, dx, rule, on, late):
-    from app.planning.cell import _Cell, _climb
+    from app.planning.cell import Cell, climb
 
     problems = cell(seed, 10, (0.0, dx))
     if late is not None:
@@ -294,7 +295,7 @@ def test_the_climb_ends_where_no_single_move_written_out_by_hand_improves_the_pl
         assert any(problems[1].last_depart < late)  # some cubes are out of its reach for good
     start: list[list[int]] = [[], []]
     start[on] = list(run_planner(problems[on], rule).order)  # everything on one robot
-    climbed = [[int(c) for c in s] for s in _climb(_Cell(problems), [np.array(s) for s in start])]
+    climbed = [[int(c) for c in s] for s in climb(Cell(problems), [np.array(s) for s in start])]
     here = cell_score(problems, climbed)
     assert here > cell_score(problems, start) and climbed[1 - on]  # it gave the other robot cubes
     tried = 0

@@ -163,7 +163,8 @@ def test_a_very_late_free_time_finds_nothing_to_pick():
 def test_a_cube_can_be_met_until_it_leaves_a_belt_that_ends_within_reach():
     """Picks stay feasible up to the last grid time at which the grip ends with the cube still on the belt."""
     from app.planning.problem import Problem
-    from app.world.scene import random_scene_dict, scene_from_dict
+    from app.world.random_scene import random_scene_dict
+    from app.world.scene_file import scene_from_dict
 
     data = random_scene_dict(seed=1, n_cubes=9)
     data["conveyor"]["length"] = 0.6  # the belt now ends at x = 0.15 m, well inside the arm's reach
@@ -176,7 +177,7 @@ def test_a_cube_can_be_met_until_it_leaves_a_belt_that_ends_within_reach():
 # ------------------------------------------------------------------ a problem that grows (the line)
 def _line_scene():
     from app.paths import SCENES_DIR
-    from app.world.scene import load_scene
+    from app.world.scene_file import load_scene
 
     return load_scene(SCENES_DIR / "line.json")
 
@@ -287,7 +288,7 @@ def test_dropped_cubes_free_their_tables_and_the_ik_cache_is_bounded_by_paths():
     sc = _line_scene()
     data = dict(sc.data)
     data["feed"] = {**sc.data["feed"], "lateral_m": [0.0, 0.002], "size_m": [0.025, 0.025]}
-    from app.world.scene import scene_from_dict
+    from app.world.scene_file import scene_from_dict
 
     small = scene_from_dict(data, source="small-paths.json")
     pr = Problem(small, cubes=())

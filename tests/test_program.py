@@ -12,14 +12,8 @@ import pytest
 
 from app.paths import DATA_ROOT, DEFAULT_SCENE
 from app.planning.schedule import simulate
-from app.programs.format import (
-    SCHEMA_PATH,
-    ProgramError,
-    compile_program,
-    load_program,
-    write_program_json,
-    write_trajectory_csv,
-)
+from app.programs.compile import compile_program
+from app.programs.format import SCHEMA_PATH, ProgramError, load_program, write_program_json, write_trajectory_csv
 from tests.conftest import paper_problem, random_problem
 from tests.golden.regenerate import GOLDEN, PLANNER, arrival_order, golden_view, paper_program_dict
 from tests.independent import assert_close_to_golden

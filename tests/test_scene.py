@@ -9,7 +9,8 @@ import pytest
 from app.errors import SceneError
 from app.paths import DEFAULT_SCENE
 from app.planning.problem import Problem
-from app.world.scene import load_scene, random_scene_dict, scene_from_dict
+from app.world.random_scene import random_scene_dict
+from app.world.scene_file import load_scene, scene_from_dict
 
 PAPER = json.loads(DEFAULT_SCENE.read_text())
 

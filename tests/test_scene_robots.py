@@ -10,7 +10,7 @@ import pytest
 
 from app.errors import SceneError
 from app.paths import DATA_ROOT, SCENES_DIR
-from app.world.scene import load_scene, scene_from_dict
+from app.world.scene_file import load_scene, scene_from_dict
 
 LINE2 = json.loads((SCENES_DIR / "line-2.json").read_text())
 
@@ -56,7 +56,7 @@ def test_a_single_robot_scene_is_robot_r1_and_its_own_scene():
 def test_a_subset_of_robots_is_the_same_line_with_fewer_robots():
     sc = load_scene(SCENES_DIR / "line-3.json").with_robots(["r1", "r3"])
     assert sc.robot_ids == ("r1", "r3")
-    with pytest.raises(SceneError, match="--robots: no robot 'x'"):
+    with pytest.raises(SceneError, match="^robots: no robot 'x'"):
         sc.with_robots(["x"])
 
 

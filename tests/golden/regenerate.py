@@ -19,8 +19,10 @@ from app.io.files import write_atomic
 from app.paths import DEFAULT_SCENE, SCENES_DIR
 from app.planning.problem import Problem
 from app.planning.schedule import simulate
-from app.programs.format import compile_program, dumps_program
-from app.world.scene import Scene, load_scene
+from app.programs.compile import compile_program
+from app.programs.format import dumps_program
+from app.world.scene import Scene
+from app.world.scene_file import load_scene
 
 GOLDEN = Path(__file__).with_name("paper_sequential.program.json")
 # scene file -> golden file, one per robot cell (the paper's first: the other tests know it as GOLDEN)

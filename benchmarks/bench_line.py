@@ -1,12 +1,13 @@
 """Benchmark of the sorting line: speed, replan times, the cost of seeing only part of the stream, the GA.
 
 Run: .venv/bin/python benchmarks/bench_line.py [--duration 600] [--streams 100] [--starts 200] [--json out.json]
+     .venv/bin/python benchmarks/bench_line.py --quick   (every measurement, on short runs: a smoke test)
 
 Measured side by side in one process (the machine is shared; these are not tests):
 1. simulated time / wall time of a run of scenes/line.json for every planner (goal >= 50x for ga);
 2. replan wall times on line.json with the camera moved upstream (so that more cubes are known), over
-   the replans with 15-25 and 30-50 known cubes (goals: p99 <= 20 ms and <= 50 ms): the known count
-   of each replan is recorded by wrapping app.line.engine's planner call (the run itself is unchanged);
+   the replans with 15-25 and 30-50 known cubes (goals: p99 <= 20 ms and <= 50 ms): the run records the
+   cubes each replan planned over (LineRun.replan_cubes) beside its wall time (LineRun.replan_ms);
 3. online / hindsight value of every planner over finite streams of 40 cubes (goal >= 0.97 for ga): the
    hindsight optimum (every cube known at t = 0, exact) is solved once per stream;
 4. the GA's ratio to exact from arbitrary start states (a random source and free time) over 20 known
@@ -19,24 +20,26 @@ import argparse
 import copy
 import json
 import time
-from collections.abc import Callable
 from typing import Any
 
 import numpy as np
 from tqdm import tqdm
 
-import app.line.engine as line_mod
-from app.experiments.report import columns
+from app.io.tables import columns
 from app.line.engine import run_line
 from app.line.hindsight import hindsight_value
 from app.paths import SCENES_DIR
 from app.planning import DEFAULT_PLANNER, PLANNER_NAMES, PlannerError, run_planner
 from app.planning.problem import Problem, Start
-from app.world.feed import stream
-from app.world.scene import Scene, scene_from_dict
+from app.world.feed import detect_time, stream
+from app.world.scene import Scene
+from app.world.scene_file import scene_from_dict
 
 LINE = json.loads((SCENES_DIR / "line.json").read_text())
 GOALS = {"speed": 50.0, "p99_20": 20.0, "p99_40": 50.0, "hindsight": 0.97, "ga_exact": 0.995}
+FULL = {"duration": 600.0, "replan_duration": 200.0, "streams": 100, "starts": 200}
+# --quick: every measurement runs and prints, on runs too short for their goals (a check that it works)
+QUICK = {"duration": 20.0, "replan_duration": 80.0, "streams": 2, "starts": 10}
 
 
 def _scene(lead_m: float = 0.0) -> Scene:
@@ -47,26 +50,6 @@ def _scene(lead_m: float = 0.0) -> Scene:
     return scene_from_dict(data, source=f"line.json (camera {lead_m:+.2f} m upstream)")
 
 
-class _KnownCounter:
-    """Records how many cubes each replan of a run was given (wraps the planner call app.line.engine makes)."""
-
-    def __init__(self) -> None:
-        self.known: list[int] = []
-        self._orig: Callable[..., Any] = line_mod.run_planner
-
-    def __enter__(self) -> _KnownCounter:
-        def counted(view: Problem, name: str, **kw: Any) -> Any:
-            result = self._orig(view, name, **kw)
-            self.known.append(view.n_cubes)  # after the call: an exact refusal and its ga fallback count once
-            return result
-
-        line_mod.run_planner = counted  # type: ignore[assignment]
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        line_mod.run_planner = self._orig  # type: ignore[assignment]
-
-
 def _pct(ms: tuple[float, ...] | list[float], q: float) -> float:
     return float(np.percentile(ms, q)) if len(ms) else float("nan")
 
@@ -75,8 +58,7 @@ def speed(duration: float, seed: int) -> list[dict[str, Any]]:
     scene = _scene()
     rows = []
     for p in tqdm(PLANNER_NAMES, desc="speed", leave=False):
-        with _KnownCounter() as kc:
-            run = run_line(scene, planner=p, seed=seed, duration_s=duration)
+        run = run_line(scene, planner=p, seed=seed, duration_s=duration)
         rows.append(
             {
                 "planner": p,
@@ -87,7 +69,7 @@ def speed(duration: float, seed: int) -> list[dict[str, Any]]:
                 "value": run.value,
                 "picks_per_min": 60 * len(run.order) / run.sim_s,
                 "replans": len(run.replan_ms),
-                "known_mean": float(np.mean(kc.known)) if kc.known else 0.0,
+                "known_mean": float(np.mean(run.replan_cubes)) if run.replan_cubes else 0.0,
                 "p50_ms": _pct(run.replan_ms, 50),
                 "p99_ms": _pct(run.replan_ms, 99),
                 "fallbacks": run.fallbacks,
@@ -105,9 +87,8 @@ def replan_times(duration: float, seed: int, planners: list[str]) -> list[dict[s
         scene = _scene(lead)
         lo, hi = KNOWN_BANDS[target]
         for p in planners:
-            with _KnownCounter() as kc:
-                run = run_line(scene, planner=p, seed=seed, duration_s=duration)
-            known = np.asarray(kc.known)
+            run = run_line(scene, planner=p, seed=seed, duration_s=duration)
+            known = np.asarray(run.replan_cubes)  # aligned with replan_ms: one entry per replan
             ms = np.asarray(run.replan_ms)
             band = ms[(known >= lo) & (known <= hi)]
             rows.append(
@@ -117,7 +98,7 @@ def replan_times(duration: float, seed: int, planners: list[str]) -> list[dict[s
                     "camera_lead_m": lead,
                     "planner": p,
                     "replans": len(ms),
-                    "known_mean": float(known.mean()),
+                    "known_mean": float(known.mean()) if len(known) else float("nan"),
                     "in_band": len(band),
                     "p50_ms": _pct(list(band), 50),
                     "p99_ms": _pct(list(band), 99),
@@ -175,7 +156,7 @@ def ga_vs_exact(n_states: int, n_cubes: int, seed0: int, per_stream: int = 10) -
             cubes = stream(scene, seed=s, count=n_cubes, grid_dt=pr.dt)
             pr.add(cubes)
             ids = [c.id for c in cubes]
-            t_seen = [line_mod.detect_time(scene, c) for c in cubes]
+            t_seen = [detect_time(scene, c) for c in cubes]
             for _ in range(per_stream):
                 start = Start(
                     source=int(rng.integers(0, len(scene.bins) + 1)), t_free=float(rng.uniform(0, t_seen[9]))
@@ -217,15 +198,19 @@ def _ok(good: bool) -> str:
 def main() -> None:
     """Line benchmark: the four measurements above, printed as tables, optionally written as JSON."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--duration", type=float, default=600.0, help="s of feed for the speed runs")
-    parser.add_argument("--replan-duration", type=float, default=200.0, help="s of feed for the replan runs")
+    parser.add_argument("--duration", type=float, default=None, help="s of feed for the speed runs (600)")
+    parser.add_argument("--replan-duration", type=float, default=None, help="s of feed for the replan runs (200)")
     parser.add_argument(
-        "--streams", type=int, default=100, help="finite streams of 40 cubes for the hindsight ratio"
+        "--streams", type=int, default=None, help="finite streams of 40 cubes for the hindsight ratio (100)"
     )
-    parser.add_argument("--starts", type=int, default=200, help="start states for the GA against exact")
+    parser.add_argument("--starts", type=int, default=None, help="start states for the GA against exact (200)")
+    parser.add_argument("--quick", action="store_true", help="short runs, too short to judge a goal")
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--json", default=None)
     args = parser.parse_args()
+    for key, size in (QUICK if args.quick else FULL).items():
+        if getattr(args, key) is None:
+            setattr(args, key, size)
     t_all = time.perf_counter()
     out: dict[str, Any] = {"date": time.strftime("%Y-%m-%d", time.gmtime()), "args": vars(args)}
 

@@ -5,8 +5,9 @@ import pytest
 import yourdfpy
 
 from app.world.kinematics import Kinematics
+from app.world.random_scene import cell_for
 from app.world.robot import load_robot
-from app.world.scene import cell_for, load_scene
+from app.world.scene_file import load_scene
 from tests.conftest import ROBOTS
 
 
@@ -185,3 +186,46 @@ def test_the_path_memory_holds_no_more_joints_than_its_budget(monkeypatch):
         held = sum(q.nbytes for _, q in kinematics._PATH_MEMO.values())
         assert held == kinematics._path_memo_bytes <= 10_000
     assert 1 <= len(kinematics._PATH_MEMO) < 8
+
+
+def test_two_threads_solving_at_once_get_the_answers_of_one_and_keep_the_memos_consistent(monkeypatch):
+    import sys
+    from concurrent.futures import ThreadPoolExecutor
+
+    kinematics = _fresh_memos(monkeypatch)
+    # Small memos, so that the threads also evict each other's entries while they solve.
+    monkeypatch.setattr(kinematics, "PATH_MEMO_BYTES", 20_000)
+    monkeypatch.setattr(kinematics, "IK_MEMO_SIZE", 300)
+    robot = load_robot("scara4")
+    lines = [_line_through_reach(np.array([0.0, 0.0, 0.002 * n]), 0.0, n=120) for n in range(6)]
+    rng = np.random.default_rng(7)
+    targets = np.column_stack([rng.uniform(0.1, 0.45, 150), rng.uniform(-0.3, 0.3, 150), np.full(150, 0.03)])
+
+    def work(kin, order):
+        """Every walk and every target (a solver per thread: it holds state), in the given order."""
+        walks = {i: kin.ik_along(lines[i], 60) for i in order}
+        return walks, [kin.ik(p) for p in (targets if order[0] == 0 else targets[::-1])]
+
+    alone_walks, alone_ik = work(Kinematics(robot, np.zeros(3), 0.0), list(range(len(lines))))
+    kinematics._IK_MEMO.clear()
+    kinematics._PATH_MEMO.clear()
+    monkeypatch.setattr(kinematics, "_path_memo_bytes", 0)
+    orders = [list(range(len(lines))), list(range(len(lines)))[::-1]]
+    kins = [Kinematics(robot, np.zeros(3), 0.0) for _ in orders]
+    switch = sys.getswitchinterval()
+    sys.setswitchinterval(1e-6)  # hand the GIL over often: the threads interleave inside every memo update
+    try:
+        with ThreadPoolExecutor(max_workers=2) as pool:
+            results = list(pool.map(work, kins, orders))
+    finally:
+        sys.setswitchinterval(switch)
+    for n, (walks, iks) in enumerate(results):
+        for i, q in walks.items():
+            np.testing.assert_allclose(q, alone_walks[i], atol=1e-9, equal_nan=True)
+        for q, want in zip(iks if n == 0 else iks[::-1], alone_ik, strict=True):
+            assert (q is None) == (want is None)
+            if q is not None:
+                np.testing.assert_allclose(q, want, atol=1e-9)
+    held = sum(q.nbytes for _, q in kinematics._PATH_MEMO.values())
+    assert held == kinematics._path_memo_bytes <= 20_000
+    assert len(kinematics._IK_MEMO) <= 300

@@ -17,7 +17,7 @@ from app.line.interlock import reach_poses, reach_stretch
 from app.line.layout import LAYOUT_RANGES, camera_range, line_layout
 from app.paths import SCENES_DIR
 from app.planning.problem import Problem, ProblemSettings
-from app.world.scene import scene_from_dict
+from app.world.scene_file import scene_from_dict
 
 
 @cache
@@ -44,7 +44,8 @@ def layout(models: tuple[str, ...]) -> dict[str, Any]:
 @cache
 def spans(models: tuple[str, ...]) -> tuple[tuple[float, float], ...]:
     """Each robot's [lo, hi] m along the belt of layout(models), stated without app.line.layout: what the
-    engine's probe picks sweep (as app.line.engine._check_reach finds it), widened by its base and its bins' corners."""
+    engine's probe picks sweep (as app.line.engine._check_reach finds it), widened by its base and its bins'
+    corners."""
     scene = scene_from_dict(layout(models))
     out = []
     for r in scene.robots:

@@ -11,7 +11,7 @@ from app.line.engine import line_program, run_line
 from app.line.hindsight import hindsight_value
 from app.paths import SCENES_DIR
 from app.verify.program import verify_program
-from app.world.scene import scene_from_dict
+from app.world.scene_file import scene_from_dict
 
 LINE = json.loads((SCENES_DIR / "line.json").read_text())
 
@@ -146,7 +146,7 @@ def test_a_batch_of_a_feed_only_scene_is_refused_in_one_line():
 
 
 def test_the_scara_line_runs_verifies_and_stays_within_its_hindsight():
-    from app.world.scene import load_scene
+    from app.world.scene_file import load_scene
 
     run = run_line(load_scene(SCENES_DIR / "line-scara.json"), planner="ga", seed=2, count=25)
     assert 0 < run.value <= hindsight_value(run) + 1e-9

@@ -9,7 +9,7 @@ import pytest
 from app.errors import SceneError
 from app.line.engine import run_line
 from app.paths import ROBOTS_DIR, SCENES_DIR
-from app.world.scene import load_scene, scene_from_dict
+from app.world.scene_file import load_scene, scene_from_dict
 
 LINE2 = json.loads((SCENES_DIR / "line-2.json").read_text())
 SCARA = json.loads((ROBOTS_DIR / "scara4" / "robot.json").read_text())
@@ -178,6 +178,36 @@ def test_the_report_gives_each_robots_kpis_from_the_cube_log_and_keeps_its_schem
     assert sum(r["value"] for r in report["robots"]) == pytest.approx(report["kpi"]["value"])
     busy = sum(c["t_busy_s"] for c in report["cubes"])
     assert report["kpi"]["utilisation"] == pytest.approx(busy / (2 * span))  # two robots share the span
+
+
+def test_the_report_gives_each_robot_its_own_motion_profile(tmp_path):
+    import shutil
+
+    from app.line.report import line_report, report_schema_error, summary_table
+    from app.planning.problem import ProblemSettings
+
+    # r2 is a scara4 of the user's own whose robot.json asks for the jerk profile; r1 keeps trapezoid
+    shutil.copytree(ROBOTS_DIR / "scara4", tmp_path / "jerky")
+    spec = json.loads((tmp_path / "jerky" / "robot.json").read_text())
+    (tmp_path / "jerky" / "robot.json").write_text(json.dumps({**spec, "motion": "jerk"}))
+    data = copy.deepcopy(LINE2)
+    data["robots"][1]["model"] = str(tmp_path / "jerky")
+    scene = scene_from_dict(data, source="line-2-jerk.json")
+    run = run_line(scene, planner="greedy", policy="independent", seed=3, count=8)
+    assert [r.motion for r in run.robots] == ["trapezoid", "jerk"]
+    report = line_report(run, scene="line-2-jerk.json")
+    assert report_schema_error(report) is None
+    assert [(r["id"], r["motion"]) for r in report["robots"]] == [("r1", "trapezoid"), ("r2", "jerk")]
+    assert report["motion"] == "trapezoid, jerk"  # in scene order, as `robot` names the models
+    assert "(trapezoid, jerk)" in summary_table(report).splitlines()[0]
+    # one profile asked for every robot: the report names that one, as it does for a line of one motion
+    jerk = ProblemSettings(motion="jerk")
+    same = line_report(
+        run_line(scene, planner="greedy", policy="independent", seed=3, count=8, settings=jerk),
+        scene="line-2-jerk.json",
+    )
+    assert same["motion"] == "jerk" and {r["motion"] for r in same["robots"]} == {"jerk"}
+    assert report_schema_error(same) is None
 
 
 @pytest.fixture(scope="module")

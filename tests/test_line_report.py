@@ -18,7 +18,7 @@ from app.line.report import (
     summary_table,
 )
 from app.paths import SCENES_DIR, SCHEMAS_DIR
-from app.world.scene import scene_from_dict
+from app.world.scene_file import scene_from_dict
 
 LINE = json.loads((SCENES_DIR / "line.json").read_text())
 SCHEMA = json.loads((SCHEMAS_DIR / "line-report.schema.json").read_text())

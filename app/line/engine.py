@@ -39,12 +39,12 @@ from app.line.interlock import (
     shared_zones,
     zones_of_pick,
 )
-from app.line.policy import DEFAULT_POLICY, POLICIES, material_split, plan_alone, plan_together
+from app.line.policy import DEFAULT_POLICY, POLICIES, Turn, make_policy
 from app.planning import PLANNER_NAMES, PlannerError
-from app.planning.problem import HOME, Pick, Problem, ProblemSettings, Start
+from app.planning.problem import HOME, Pick, Problem, ProblemSettings
 from app.planning.schedule import Simulation, simulate
-from app.programs.format import CELL_FORMAT, Program, compile_program
-from app.world.collision import CLEARANCE_M
+from app.programs.compile import compile_program
+from app.programs.format import CELL_FORMAT, Program
 from app.world.feed import arrival_time, cube_dict, detect_time, stream
 from app.world.scene import Cube, Scene
 
@@ -52,7 +52,6 @@ LINE_TRAJECTORY_DT = 0.02  # s: a 10-minute run's program stays a few MB (README
 MAX_DURATION_S = 86_400.0  # a day: a longer run is a mistake, not a question
 MAX_COUNT = 100_000
 SEED_MODULUS = 2**63  # planner seeds are seed + replan number, kept within what a seed may be
-COORDINATED_CUBES = 40  # the coordinated planner plans over at most this many cubes, those that leave first
 ZONE_RETRIES = 4  # a pick delayed for a held zone is re-timed at most this often before its cube is set aside
 NEAR_M = 0.2  # m: a bin farther than this from every link origin an arm reaches is out of its way
 
@@ -83,6 +82,7 @@ class RobotRun:
 
     id: str
     model: str
+    motion: str  # the profile that timed its moves: the one asked for, or its model's own (app.world.motion)
     order: tuple[str, ...]
     starts: tuple[float, ...]  # s: the pick starts no earlier (decided then, or delayed for a held zone)
     finishes: tuple[float, ...]  # s: the arm is free again
@@ -162,6 +162,34 @@ def run_line(
     plus the scene's fixed cubes, planned by `policy` (default: coordinated with several robots) and
     `planner` on what the camera has seen; then drain."""
     wall0 = time.perf_counter()
+    policy, run_seed = _check_run(scene, planner, policy, seed, duration_s, count)
+    line = _Line(scene, planner, policy, run_seed, duration_s, count, settings or ProblemSettings())
+    # One event per turn: the robot free soonest (ties: upstream) is free at t.
+    while (arm := line.free_soonest()) is not None:
+        t = arm.t_free
+        line.see(t)
+        line.peak_rows = max(line.peak_rows, arm.problem.held()[0])
+        line.lose_unreachable()
+        if on_progress is not None:
+            on_progress(len(line.outcomes), line.n_seen, t)
+        t_next_seen = line.next_sighting()
+        chosen = line.decide(arm, t)
+        if chosen is None:
+            line.wait(arm, t, t_next_seen)
+        elif t_next_seen is not None and t < t_next_seen <= chosen[1].depart:
+            arm.t_free = t_next_seen  # the arm could still leave then: see the next cube first
+        else:
+            line.commit(arm, *chosen, t)
+    line.drain()
+    if on_progress is not None:
+        on_progress(len(line.outcomes), len(line.fed), max(a.t_free for a in line.arms))
+    return line.result(wall0)
+
+
+def _check_run(
+    scene: Scene, planner: str, policy: str | None, seed: int | None, duration_s: float | None, count: int | None
+) -> tuple[str, int]:
+    """The run's policy (one robot: independent) and seed, refusing arguments a run cannot take."""
     if planner not in PLANNER_NAMES:
         raise PlannerError(f"unknown planner {planner!r} (known: {', '.join(PLANNER_NAMES)})")
     several = len(scene.robots) > 1
@@ -178,221 +206,245 @@ def run_line(
         raise SceneError(f"count must be a whole number from 1 to {MAX_COUNT:,}, got {count!r}")
     if scene.feed is not None and duration_s is None and count is None:
         raise SceneError("a line run needs a duration or a count (the feed never ends by itself)")
-    settings = settings or ProblemSettings()
     run_seed = int(seed if seed is not None else (scene.feed.seed if scene.feed is not None else 0))
     if not 0 <= run_seed < SEED_MODULUS:
         raise SceneError(f"seed must be a whole number from 0 to 2^63 - 1, got {run_seed}")
+    return policy, run_seed
 
-    drop_size = scene.max_cube_size
-    arms = [
-        _Arm(n, r.id, r.model, Problem(scene.for_robot(r.id), settings=settings, cubes=(), drop_size=drop_size))
-        for n, r in enumerate(scene.robots)
-    ]
-    grid_dt = min(a.problem.dt for a in arms)  # the stream's arrivals fall on every robot's finest grid
-    fed = _fed_cubes(scene, grid_dt, run_seed, duration_s, count)
-    stretches = _check_reach(scene, settings, drop_size)
-    zones = shared_zones(stretches) if several else ()
-    materials = material_split(scene) if policy == "zones" else None
-    t_arrive = [arrival_time(scene, c) for c in fed]
-    t_detect = [detect_time(scene, c) for c in fed]
-    seen_order = sorted(range(len(fed)), key=lambda i: (t_detect[i], i))
 
-    outcomes: dict[str, CubeOutcome] = {}
-    known: list[str] = []  # seen, neither claimed nor lost
-    index = {c.id: i for i, c in enumerate(fed)}
-    order: list[str] = []
-    starts: list[float] = []
-    finishes: list[float] = []
-    replan_ms: list[float] = []
-    replan_cubes: list[int] = []
-    holds: list[Hold] = []
-    fallbacks = zone_waits = 0
-    nxt = 0
-    peak_rows = 0
+class _Line:
+    """One run between events: the arms, the cubes fed and seen, their outcomes, the claims and the holds.
 
-    def lost(cid: str, when: float) -> None:
-        i = index[cid]
-        c = fed[i]
-        outcomes[cid] = CubeOutcome(
-            id=cid, material=c.material, value=float(scene.value_of(c)), t_arrive=t_arrive[i],
-            t_detect=t_detect[i], outcome="lost", robot=None, t_grip=None, t_busy_s=0.0, t_release=None,
+    run_line drives it one event at a time; each step below is one part of handling an event.
+    """
+
+    def __init__(
+        self,
+        scene: Scene,
+        planner: str,
+        policy: str,
+        seed: int,
+        duration_s: float | None,
+        count: int | None,
+        settings: ProblemSettings,
+    ) -> None:
+        self.scene, self.planner, self.seed, self.settings = scene, planner, seed, settings
+        self.duration_s, self.count = duration_s, count
+        self.drop_size = drop_size = scene.max_cube_size
+        self.arms: list[_Arm] = []
+        for n, r in enumerate(scene.robots):
+            problem = Problem(scene.for_robot(r.id), settings=settings, cubes=(), drop_size=drop_size)
+            self.arms.append(_Arm(n, r.id, r.model, problem))
+        grid_dt = min(a.problem.dt for a in self.arms)  # the stream's arrivals fall on every robot's finest grid
+        self.fed = fed = _fed_cubes(scene, grid_dt, seed, duration_s, count)
+        stretches = _check_reach(scene, settings, drop_size)
+        self.zones = shared_zones(stretches) if len(scene.robots) > 1 else ()
+        self.policy = make_policy(policy, scene, planner)
+        self.t_arrive = [arrival_time(scene, c) for c in fed]
+        self.t_detect = t_detect = [detect_time(scene, c) for c in fed]
+        self.seen_order = sorted(range(len(fed)), key=lambda i: (t_detect[i], i))
+        self.index = {c.id: i for i, c in enumerate(fed)}
+        self.outcomes: dict[str, CubeOutcome] = {}
+        self.known: list[str] = []  # seen, neither claimed nor lost
+        self.n_seen = 0  # cubes seen so far: the first n_seen of seen_order
+        self.order: list[str] = []
+        self.starts: list[float] = []
+        self.finishes: list[float] = []
+        self.replan_ms: list[float] = []
+        self.replan_cubes: list[int] = []
+        self.holds: list[Hold] = []
+        self.fallbacks = self.zone_waits = self.peak_rows = 0
+
+    # ------------------------------------------------------------------------------- feeding and seeing
+    def free_soonest(self) -> _Arm | None:
+        """The robot at work that is free first (ties: upstream); None when every robot is done."""
+        active = [a for a in self.arms if not a.done]
+        return min(active, key=lambda a: (a.t_free, a.n)) if active else None
+
+    def see(self, t: float) -> None:
+        """Every cube the camera has seen by `t` joins every robot's problem and the known cubes."""
+        while self.n_seen < len(self.fed) and self.t_detect[self.seen_order[self.n_seen]] <= t:
+            c = self.fed[self.seen_order[self.n_seen]]
+            for a in self.arms:
+                a.problem.add([c])
+            self.known.append(c.id)
+            self.n_seen += 1
+
+    def next_sighting(self) -> float | None:
+        """s: when the camera sees its next cube; None when every fed cube has been seen."""
+        return self.t_detect[self.seen_order[self.n_seen]] if self.n_seen < len(self.fed) else None
+
+    def lose_unreachable(self) -> None:
+        """A cube no robot can still leave for (each from when it is free) can no longer be met: lost."""
+        arms = self.arms
+        gone = [cid for cid in self.known if all(a.done or a.last_depart(cid) < a.t_free for a in arms)]
+        for cid in gone:
+            self.lost(cid, max(self.t_detect[self.index[cid]], max(a.last_depart(cid) for a in arms)))
+        if gone:
+            self.forget(gone)
+
+    def drain(self) -> None:
+        """Every robot is done: what is still known was met by nobody, and is lost."""
+        t_end = max(a.t_free for a in self.arms)
+        for cid in self.known:
+            self.lost(cid, max(self.t_detect[self.index[cid]], t_end))
+        self.forget(list(self.known))
+
+    def lost(self, cid: str, when: float) -> None:
+        i = self.index[cid]
+        c = self.fed[i]
+        self.outcomes[cid] = CubeOutcome(
+            id=cid, material=c.material, value=float(self.scene.value_of(c)), t_arrive=self.t_arrive[i],
+            t_detect=self.t_detect[i], outcome="lost", robot=None, t_grip=None, t_busy_s=0.0, t_release=None,
             t_outcome=when,
         )  # fmt: skip
 
-    def forget(cids: list[str]) -> None:
-        nonlocal known
+    def forget(self, cids: list[str]) -> None:
+        """Cubes claimed or lost: no robot plans on them again."""
         gone = set(cids)
-        known = [cid for cid in known if cid not in gone]
-        for a in arms:
+        self.known = [cid for cid in self.known if cid not in gone]
+        for a in self.arms:
             a.problem.drop(cids)
 
-    while True:
-        active = [a for a in arms if not a.done]
-        if not active:
-            for cid in known:
-                lost(cid, max(t_detect[index[cid]], max(a.t_free for a in arms)))
-            forget(list(known))
-            break
-        arm = min(active, key=lambda a: (a.t_free, a.n))
-        t = arm.t_free
-        while nxt < len(fed) and t_detect[seen_order[nxt]] <= t:
-            c = fed[seen_order[nxt]]
-            for a in arms:
-                a.problem.add([c])
-            known.append(c.id)
-            nxt += 1
-        peak_rows = max(peak_rows, arm.problem.held()[0])
-        # A cube no robot can still leave for (each from when it is free) can no longer be met: lost.
-        gone = [cid for cid in known if all(a.done or a.last_depart(cid) < a.t_free for a in arms)]
-        for cid in gone:
-            lost(cid, max(t_detect[index[cid]], max(a.last_depart(cid) for a in arms)))
-        if gone:
-            forget(gone)
-        if on_progress is not None:
-            on_progress(len(outcomes), nxt, t)
-        t_next_seen = t_detect[seen_order[nxt]] if nxt < len(fed) else None
+    # ------------------------------------------------------------------------------------- deciding
+    def decide(self, arm: _Arm, t: float) -> tuple[Problem, Pick] | None:
+        """The pick `arm`, free at `t`, should commit (with the problem it indexes), by the policy and clear
+        of every zone another robot holds; None if there is nothing it can do now.
 
-        mine = [cid for cid in known if arm.last_depart(cid) >= t]
-        if materials is not None:
-            mine = [cid for cid in mine if fed[index[cid]].material in materials[arm.n]]
+        A cube whose pick still meets a held zone after ZONE_RETRIES re-timings is set aside and the
+        policy asked again without it.
+        """
+        may_take = self.policy.may_take
+        fed, index = self.fed, self.index
+        mine = [cid for cid in self.known if arm.last_depart(cid) >= t and may_take(arm.n, fed[index[cid]])]
         set_aside: set[str] = set()
-        first: Pick | None = None
-        view: Problem | None = None
         while True:
             cands = [cid for cid in mine if cid not in set_aside]
             if not cands:
-                break
+                return None
             t0 = time.perf_counter()
-            plan_seed = (run_seed + len(replan_ms)) % SEED_MODULUS
-            view = arm.problem.view(cands, start=Start(source=arm.source, t_free=t))
-            if policy == "coordinated":
-                # The cubes that leave first: a replan's cost grows with its cubes, and those that
-                # leave last are planned again at the next replan anyway.
-                together = [c for c in known if c not in set_aside]
-                if len(together) > COORDINATED_CUBES:
-                    leaves = {c: max(a.last_depart(c) for a in arms) for c in together}
-                    keep = set(sorted(together, key=lambda c: (leaves[c], c))[:COORDINATED_CUBES])
-                    together = [c for c in together if c in keep]
-                # Every robot still at work, each from its own state (a busy one from when it is free).
-                working = [a for a in arms if not a.done]
-                views = [
-                    a.problem.view(together, start=Start(source=a.source, t_free=max(t, a.t_free)))
-                    for a in working
-                ]
-                decision = plan_together(views, working.index(arm), plan_seed)
-                view = views[working.index(arm)]
-            else:
-                decision = plan_alone(view, planner, plan_seed)
-            replan_ms.append((time.perf_counter() - t0) * 1e3)
-            replan_cubes.append(view.n_cubes)
-            fallbacks += decision.fallback
-            first = decision.pick
-            if first is None or not zones:
-                break
-            # The interlock: a pick may not hold a shared zone another robot's committed pick holds.
-            first = _clear_of_holds(view, arm, first, zones, holds)
-            if first is not None:
-                break
-            zone_waits += 1
-            set_aside.add(view.cubes[decision.pick.cube].id)  # type: ignore[union-attr]
-
-        if first is None or view is None:
-            # Nothing this robot can do now: it waits for the next event (a cube seen, another robot
-            # free); with none to come it is done, and what nobody can meet any more is lost above.
-            later = [a.t_free for a in active if a is not arm and a.t_free > t]
-            if t_next_seen is not None:
-                later.append(t_next_seen)
-            if later:
-                arm.t_free = max(t, min(later))
-            else:
-                arm.done = True
-            continue
-        if t_next_seen is not None and t < t_next_seen <= first.depart:
-            arm.t_free = t_next_seen  # the arm could still leave then: see the next cube first
-            continue
-
-        cid = view.cubes[first.cube].id
-        i = index[cid]
-        c = fed[i]
-        t_desc = first.t_contact - view.n_desc * view.dt
-        busy = view.approach_time_at(first.source, first.cube, first.k) + (first.t_finish - t_desc)
-        outcomes[cid] = CubeOutcome(
-            id=cid, material=c.material, value=float(scene.value_of(c)), t_arrive=t_arrive[i],
-            t_detect=t_detect[i], outcome="sorted", robot=arm.id, t_grip=first.t_contact, t_busy_s=busy,
-            t_release=first.t_release, t_outcome=first.t_release,
-        )  # fmt: skip
-        if zones:
-            used = zones_of_pick(zones, arm.n, pick_sweep(view, first.source, first.cube, first.k))
-            if used:
-                holds.append(Hold(robot=arm.n, zones=used, t0=first.t_start, t1=first.t_finish))
-                holds[:] = [h for h in holds if h.t1 > t]  # a hold over before now can clash with nothing
-        order.append(cid)
-        arm.order.append(cid)
-        starts.append(first.t_start)
-        arm.starts.append(first.t_start)
-        finishes.append(first.t_finish)
-        arm.finishes.append(first.t_finish)
-        arm.t_free, arm.source = first.t_finish, int(view.cube_bin[first.cube]) + 1
-        forget([cid])
-
-    t_end = max([a.t_free for a in arms])
-    if on_progress is not None:
-        on_progress(len(outcomes), len(fed), t_end)
-    cubes = tuple(outcomes[c.id] for c in fed)
-    sim_s = max(
-        [*(a.finishes[-1] if a.finishes else 0.0 for a in arms), *(c.t_outcome for c in cubes)], default=0.0
-    )
-    run_scene = scene.with_cubes([cube_dict(fed[i]) for i in seen_order], name=f"{scene.name}-run-s{run_seed}")
-    return LineRun(
-        scene=run_scene,
-        planner=planner,
-        policy=policy,
-        seed=run_seed,
-        duration_s=duration_s,
-        count=count,
-        cubes=cubes,
-        robots=tuple(
-            RobotRun(
-                id=a.id,
-                model=a.model,
-                order=tuple(a.order),
-                starts=tuple(a.starts),
-                finishes=tuple(a.finishes),
-                grid_dt=a.problem.dt,
+            turn = Turn(
+                robot=arm, robots=self.arms, t=t, cubes=cands, known=self.known, set_aside=set_aside,
+                seed=(self.seed + len(self.replan_ms)) % SEED_MODULUS,
             )  # fmt: skip
-            for a in arms
-        ),
-        order=tuple(order),
-        starts=tuple(starts),
-        finishes=tuple(finishes),
-        replan_ms=tuple(replan_ms),
-        replan_cubes=tuple(replan_cubes),
-        fallbacks=fallbacks,
-        sim_s=float(sim_s),
-        wall_s=time.perf_counter() - wall0,
-        settings=settings,
-        drop_size=drop_size,
-        peak_rows=peak_rows,
-        paths_cached=sum(a.problem.held()[1] for a in arms),
-        zones=zones,
-        zone_waits=zone_waits,
-    )
+            decision = self.policy.decide(turn)
+            self.replan_ms.append((time.perf_counter() - t0) * 1e3)
+            self.replan_cubes.append(decision.view.n_cubes)
+            self.fallbacks += decision.fallback
+            if decision.pick is None:
+                return None
+            if not self.zones:
+                return decision.view, decision.pick
+            # The interlock: a pick may not hold a shared zone another robot's committed pick holds.
+            pick = self.clear_of_holds(decision.view, arm, decision.pick)
+            if pick is not None:
+                return decision.view, pick
+            self.zone_waits += 1
+            set_aside.add(decision.view.cubes[decision.pick.cube].id)
 
+    def wait(self, arm: _Arm, t: float, t_next_seen: float | None) -> None:
+        """Nothing `arm` can do now: it waits for the next event (a cube seen, another robot free); with
+        none to come it is done, and what nobody can meet any more is lost at a later event."""
+        later = [a.t_free for a in self.arms if not a.done and a is not arm and a.t_free > t]
+        if t_next_seen is not None:
+            later.append(t_next_seen)
+        if later:
+            arm.t_free = max(t, min(later))
+        else:
+            arm.done = True
 
-def _clear_of_holds(
-    view: Problem, arm: _Arm, pick: Pick, zones: tuple[Zone, ...], holds: list[Hold]
-) -> Pick | None:
-    """`pick`, or the same cube's pick delayed until the zones it uses are free; None if that fails."""
-    for _ in range(ZONE_RETRIES):
-        used = zones_of_pick(zones, arm.n, pick_sweep(view, pick.source, pick.cube, pick.k))
-        free = free_from(holds, arm.n, used, pick.t_start, pick.t_finish) if used else None
-        if free is None:
-            return pick
-        later = view.decode([pick.cube], not_before=[free]).picks
-        if not later:
-            return None
-        pick = later[0]
-    return None
+    # ------------------------------------------------------------------------------- claims and holds
+    def commit(self, arm: _Arm, view: Problem, pick: Pick, t: float) -> None:
+        """`arm` commits `pick` at `t`: its cube is claimed for good (sorted by it), the zones it sweeps are
+        held, and the arm is busy until the pick is over, at the cube's bin."""
+        cid = view.cubes[pick.cube].id
+        i = self.index[cid]
+        c = self.fed[i]
+        t_desc = pick.t_contact - view.n_desc * view.dt
+        busy = view.approach_time_at(pick.source, pick.cube, pick.k) + (pick.t_finish - t_desc)
+        self.outcomes[cid] = CubeOutcome(
+            id=cid, material=c.material, value=float(self.scene.value_of(c)), t_arrive=self.t_arrive[i],
+            t_detect=self.t_detect[i], outcome="sorted", robot=arm.id, t_grip=pick.t_contact, t_busy_s=busy,
+            t_release=pick.t_release, t_outcome=pick.t_release,
+        )  # fmt: skip
+        self.hold(arm, view, pick, t)
+        self.order.append(cid)
+        arm.order.append(cid)
+        self.starts.append(pick.t_start)
+        arm.starts.append(pick.t_start)
+        self.finishes.append(pick.t_finish)
+        arm.finishes.append(pick.t_finish)
+        arm.t_free, arm.source = pick.t_finish, int(view.cube_bin[pick.cube]) + 1
+        self.forget([cid])
+
+    def hold(self, arm: _Arm, view: Problem, pick: Pick, t: float) -> None:
+        """The shared zones `pick` sweeps are held by `arm` from its start to its finish."""
+        if not self.zones:
+            return
+        used = zones_of_pick(self.zones, arm.n, pick_sweep(view, pick.source, pick.cube, pick.k))
+        if used:
+            self.holds.append(Hold(robot=arm.n, zones=used, t0=pick.t_start, t1=pick.t_finish))
+            self.holds[:] = [h for h in self.holds if h.t1 > t]  # a hold over before now can clash with nothing
+
+    def clear_of_holds(self, view: Problem, arm: _Arm, pick: Pick) -> Pick | None:
+        """`pick`, or the same cube's pick delayed until the zones it uses are free; None if that fails."""
+        for _ in range(ZONE_RETRIES):
+            used = zones_of_pick(self.zones, arm.n, pick_sweep(view, pick.source, pick.cube, pick.k))
+            free = free_from(self.holds, arm.n, used, pick.t_start, pick.t_finish) if used else None
+            if free is None:
+                return pick
+            later = view.decode([pick.cube], not_before=[free]).picks
+            if not later:
+                return None
+            pick = later[0]
+        return None
+
+    # ------------------------------------------------------------------------------------- the result
+    def result(self, wall0: float) -> LineRun:
+        """The run as a LineRun (`wall0`: perf_counter at its start)."""
+        arms, fed, scene = self.arms, self.fed, self.scene
+        cubes = tuple(self.outcomes[c.id] for c in fed)
+        sim_s = max(
+            [*(a.finishes[-1] if a.finishes else 0.0 for a in arms), *(c.t_outcome for c in cubes)], default=0.0
+        )
+        run_scene = scene.with_cubes(
+            [cube_dict(fed[i]) for i in self.seen_order], name=f"{scene.name}-run-s{self.seed}"
+        )
+        return LineRun(
+            scene=run_scene,
+            planner=self.planner,
+            policy=self.policy.name,
+            seed=self.seed,
+            duration_s=self.duration_s,
+            count=self.count,
+            cubes=cubes,
+            robots=tuple(
+                RobotRun(
+                    id=a.id,
+                    model=a.model,
+                    motion=a.problem.motion,
+                    order=tuple(a.order),
+                    starts=tuple(a.starts),
+                    finishes=tuple(a.finishes),
+                    grid_dt=a.problem.dt,
+                )  # fmt: skip
+                for a in arms
+            ),
+            order=tuple(self.order),
+            starts=tuple(self.starts),
+            finishes=tuple(self.finishes),
+            replan_ms=tuple(self.replan_ms),
+            replan_cubes=tuple(self.replan_cubes),
+            fallbacks=self.fallbacks,
+            sim_s=float(sim_s),
+            wall_s=time.perf_counter() - wall0,
+            settings=self.settings,
+            drop_size=self.drop_size,
+            peak_rows=self.peak_rows,
+            paths_cached=sum(a.problem.held()[1] for a in arms),
+            zones=self.zones,
+            zone_waits=self.zone_waits,
+        )
 
 
 def _fed_cubes(
@@ -586,6 +638,8 @@ def cell_manifest(run: LineRun, programs: dict[str, Program], files: dict[str, s
 
     `files`: robot id -> program file name, relative to the manifest's folder.
     """
+    from app.world.collision import CLEARANCE_M  # here: collision loads coal, which a run of one robot never needs
+
     robots: list[dict[str, Any]] = []
     for r in run.robots:
         summary = programs[r.id].summary

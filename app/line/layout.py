@@ -29,8 +29,10 @@ import numpy as np
 
 from app.errors import SceneError
 from app.io.strict_json import shown
+from app.world.random_scene import cell_for
 from app.world.robot import available_robots
-from app.world.scene import SCENE_FORMAT, Scene, cell_for, load_scene, scene_from_dict
+from app.world.scene import Scene
+from app.world.scene_file import SCENE_FORMAT, load_scene, scene_from_dict
 
 MAX_ROBOTS = 4
 # What a UI may offer (units: m/s, cubes/s); the camera's range is 0 to the belt's length (camera_range).

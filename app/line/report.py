@@ -105,15 +105,15 @@ def kpi(cubes: Sequence[Mapping[str, Any]], materials: Sequence[str] = (), robot
 
 
 def robot_kpis(
-    cubes: Sequence[Mapping[str, Any]], robots: Sequence[tuple[str, str]], materials: Sequence[str] = ()
+    cubes: Sequence[Mapping[str, Any]], robots: Sequence[tuple[str, str, str]], materials: Sequence[str] = ()
 ) -> list[dict[str, Any]]:
-    """The report's `robots`: per robot (id, model), what it sorted, from the cube log alone.
+    """The report's `robots`: per robot (id, model, motion), what it sorted, from the cube log alone.
 
     Rates and utilisation are over the whole run's span (the line's clock), not the robot's own.
     """
     span = span_s(cubes)
     out = []
-    for rid, model in robots:
+    for rid, model, motion in robots:
         mine = [c for c in cubes if c["robot"] == rid]
         value = float(sum(c["value"] for c in mine))
         busy = float(sum(c["t_busy_s"] for c in mine))
@@ -124,6 +124,7 @@ def robot_kpis(
             {
                 "id": rid,
                 "model": model,
+                "motion": motion,
                 "sorted": len(mine),
                 "value": value,
                 "share_of_value": _ratio(value, float(sum(c["value"] for c in cubes if c["outcome"] == "sorted"))),
@@ -228,13 +229,11 @@ def hindsight_dict(hindsight: Hindsight | None, value: float) -> dict[str, Any] 
     return {"value": float(hindsight.value), "ratio": _ratio(value, hindsight.value), "refused": None}
 
 
-def _motion(run: LineRun) -> str:
-    """The profile that timed the run's moves: the one asked for, or the robot's own default."""
-    if run.settings.motion is not None:
-        return run.settings.motion
-    from app.world.robot import load_robot
-
-    return load_robot(run.scene.robot.model).motion
+def run_motion(run: LineRun) -> str:
+    """The profile that timed the run's moves (the one asked for, or each robot's own default); robots
+    whose profiles differ are named in scene order, comma-separated, as `robot` names their models."""
+    motions = [r.motion for r in run.robots]
+    return motions[0] if len(set(motions)) == 1 else ", ".join(motions)
 
 
 def line_report(
@@ -247,14 +246,14 @@ def line_report(
         "format": REPORT_FORMAT,
         "scene": scene,
         "robot": ", ".join(r.model for r in run.robots),
-        "motion": _motion(run),
+        "motion": run_motion(run),
         "planner": run.planner,
         "policy": run.policy,
         "seed": run.seed,
         "duration_s": None if run.duration_s is None else float(run.duration_s),
         "count": run.count,
         "kpi": kpi(cubes, materials, robots=len(run.robots)),
-        "robots": robot_kpis(cubes, [(r.id, r.model) for r in run.robots], materials),
+        "robots": robot_kpis(cubes, [(r.id, r.model, r.motion) for r in run.robots], materials),
         "zones": [
             {"robots": [run.robots[a].id for a in z.robots], "from_m": z.lo, "to_m": z.hi} for z in run.zones
         ],
@@ -295,7 +294,7 @@ def _fed_by(report: Mapping[str, Any]) -> str:
 
 def summary_table(report: Mapping[str, Any]) -> str:
     """The report as the terminal shows it: a headline, recovery per material, rates, replans, hindsight."""
-    from app.experiments.report import columns
+    from app.io.tables import columns
 
     k = report["kpi"]
     speed = report["sim_s"] / report["wall_s"] if report["wall_s"] > 0 else math.inf
@@ -432,6 +431,8 @@ __all__ = [
     "plot_line",
     "replan_stats",
     "report_schema_error",
+    "robot_kpis",
+    "run_motion",
     "span_s",
     "summary_table",
 ]

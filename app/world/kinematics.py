@@ -8,6 +8,7 @@ independent check of everything the IK produced.
 from __future__ import annotations
 
 import math
+import threading
 from collections import OrderedDict
 
 import numpy as np
@@ -36,6 +37,10 @@ _IK_MEMO: OrderedDict[tuple[object, ...], np.ndarray | None] = OrderedDict()
 PATH_MEMO_BYTES = 64 * 2**20
 _PATH_MEMO: OrderedDict[tuple[object, ...], tuple[int, np.ndarray]] = OrderedDict()
 _path_memo_bytes = 0
+# Both memos are shared by every thread (the browser page plans and simulates in worker threads): every
+# look-up and update of them holds this lock, the solves themselves do not (two threads may solve the
+# same key at once; both find the same joints, and the memo keeps one).
+_MEMO_LOCK = threading.Lock()
 
 
 class Kinematics:
@@ -84,14 +89,16 @@ class Kinematics:
         # round trips cost more than the lookup.
         seed_key = () if q_seed is None else np.asarray(q_seed, dtype=float).round(9).tolist()
         key = (self._model_key, *p_base.round(9).tolist(), *seed_key)
-        if key in _IK_MEMO:
-            _IK_MEMO.move_to_end(key)
-            hit = _IK_MEMO[key]
-            return None if hit is None else hit.copy()
+        with _MEMO_LOCK:
+            if key in _IK_MEMO:
+                _IK_MEMO.move_to_end(key)
+                hit = _IK_MEMO[key]
+                return None if hit is None else hit.copy()
         q = self._ik_base(p_base, q_seed)
-        _IK_MEMO[key] = None if q is None else q.copy()
-        if len(_IK_MEMO) > IK_MEMO_SIZE:
-            _IK_MEMO.popitem(last=False)
+        with _MEMO_LOCK:
+            _IK_MEMO[key] = None if q is None else q.copy()
+            if len(_IK_MEMO) > IK_MEMO_SIZE:
+                _IK_MEMO.popitem(last=False)
         return q
 
     def _ik_base(self, p_base: np.ndarray, q_seed: np.ndarray | None) -> np.ndarray | None:
@@ -198,17 +205,25 @@ class Kinematics:
         p_base = ((points - self._p_world_base) @ self._R_base_world.T).round(9)
         key = (self._model_key, k_start, p_base.tobytes())
         q = np.full((len(points), 4), np.nan)
-        if key in _PATH_MEMO:
-            _PATH_MEMO.move_to_end(key)
-            first, q_reach = _PATH_MEMO[key]
+        with _MEMO_LOCK:
+            hit = _PATH_MEMO.get(key)
+            if hit is not None:
+                _PATH_MEMO.move_to_end(key)
+        if hit is not None:
+            first, q_reach = hit
             q[first : first + len(q_reach)] = q_reach
             return q
         first, last = self._walk(points, k_start, q)
         q_reach = q[first : last + 1].copy()
-        _PATH_MEMO[key] = (first, q_reach)
-        _path_memo_bytes += q_reach.nbytes
-        while _path_memo_bytes > PATH_MEMO_BYTES and _PATH_MEMO:
-            _path_memo_bytes -= _PATH_MEMO.popitem(last=False)[1][1].nbytes
+        with _MEMO_LOCK:
+            # Another thread may have walked the same path meanwhile: its joints leave the count first.
+            old = _PATH_MEMO.pop(key, None)
+            if old is not None:
+                _path_memo_bytes -= old[1].nbytes
+            _PATH_MEMO[key] = (first, q_reach)
+            _path_memo_bytes += q_reach.nbytes
+            while _path_memo_bytes > PATH_MEMO_BYTES and _PATH_MEMO:
+                _path_memo_bytes -= _PATH_MEMO.popitem(last=False)[1][1].nbytes
         return q
 
     def _walk(self, points: np.ndarray, k_start: int, q: np.ndarray) -> tuple[int, int]:

@@ -18,11 +18,12 @@ from app.paths import DEFAULT_SCENE, ROBOTS_DIR
 from app.planning import DEFAULT_PLANNER, run_planner
 from app.planning.problem import Problem, ProblemSettings
 from app.planning.schedule import simulate
-from app.programs.format import compile_program
-from app.verify.program import verify_file, verify_program
+from app.programs.compile import compile_program
+from app.verify import verify_file, verify_program
 from app.world.motion import JerkProfile, MotionError, motion_profile
+from app.world.random_scene import cell_for, random_scene_dict
 from app.world.robot import load_robot
-from app.world.scene import cell_for, load_scene, random_scene_dict, scene_from_dict
+from app.world.scene_file import load_scene, scene_from_dict
 from tests.conftest import ROBOTS
 from tests.golden.regenerate import PLANNER, arrival_order
 

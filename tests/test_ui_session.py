@@ -365,7 +365,7 @@ def test_instruction_list_marks_the_running_instruction(outcome: Outcome):
 
 
 def test_downloads_are_the_program_and_trajectory_files(outcome: Outcome, tmp_path: Path):
-    from app.verify.program import verify_file
+    from app.verify import verify_file
 
     path = tmp_path / "p.json"
     path.write_bytes(program_json_bytes(outcome.program))

@@ -17,8 +17,10 @@ import yourdfpy
 
 from app.paths import DATA_ROOT, ROBOTS_DIR
 from app.planning.schedule import simulate
-from app.programs.format import SCHEMA_PATH, compile_program, write_program_json
-from app.verify.program import EXIT_INVALID, EXIT_MALFORMED, EXIT_VALID, TOOL_DOWN_TOL, verify_file, verify_program
+from app.programs.compile import compile_program
+from app.programs.format import SCHEMA_PATH, write_program_json
+from app.verify import EXIT_INVALID, EXIT_MALFORMED, EXIT_VALID, verify_file, verify_program
+from app.verify.program import TOOL_DOWN_TOL
 from tests.conftest import ROBOTS, paper_problem, random_problem
 from tests.golden.regenerate import PLANNER, arrival_order
 
@@ -98,10 +100,26 @@ def test_a_program_that_sorts_nothing_is_valid():
 
 
 def test_the_verifier_imports_nothing_from_the_planner_nor_its_model_of_the_world():
+    forbidden = (
+        "placo",
+        "app.planning",
+        "app.planning.problem",
+        "app.planning.schedule",
+        "app.world",
+        "app.world.collision",
+        "app.world.frames",
+        "app.world.kinematics",
+        "app.world.robot",
+        "app.world.scene",
+        "app.world.timing",
+        "app.line",
+        "app.line.engine",
+        "app.experiments",
+        "app.ui",
+        "app.cli",
+    )
     code = (
-        "import sys, app.verify.program; "
-        "print([m for m in ('app.planning.problem', 'app.planning.schedule', 'app.world.kinematics', 'app.planning', 'placo', "
-        "'app.world.scene', 'app.world.frames', 'app.world.robot', 'app.world.timing') if m in sys.modules])"
+        f"import sys, app.verify.files, app.verify.program; print([m for m in {forbidden!r} if m in sys.modules])"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
@@ -512,13 +530,15 @@ def _plant_dip(data, depth, k=None):
 
 
 def test_the_verifiers_fk_of_every_sample_at_once_is_yourdfpys_for_both_robots():
-    from app.verify.program import _read_cell, _Replay
+    from app.verify.program import load_model
+    from app.verify.replay import Replay
+    from app.verify.scene import read_scene
 
     for robot in ROBOTS:
         data = paper_program_of(robot)
         data["scene"]["robot"]["base_yaw"] = data["robot"]["base_yaw"] = 0.7  # a turned base, to be sure
         data["scene"]["robot"]["base_xyz"] = data["robot"]["base_xyz"] = [0.1, -0.2, 0.05]
-        rp = _Replay(data, _read_cell(data["scene"], "p", ValueError), "p")
+        rp = Replay(data, read_scene(data["scene"], "p", ValueError), *load_model(data["robot"], "p"), "p")
         rows = np.random.default_rng(3).uniform(-1.0, 1.0, (50, 4)) * [1, 1, 1, 1]
         if robot == "scara4":
             rows[:, 2] = np.abs(rows[:, 2]) * 0.15  # the quill is prismatic, 0 to 0.15 m
@@ -606,7 +626,7 @@ def test_a_program_verifies_against_the_scene_file_it_was_planned_for(paper_prog
 
 def test_a_program_planned_for_another_robot_model_still_matches_the_scene_file(tmp_path):
     from app.planning.problem import Problem
-    from app.world.scene import load_scene
+    from app.world.scene_file import load_scene
 
     # What `sortcell plan --robot scara4 --scene scenes/paper.json` does.
     problem = Problem(load_scene(DATA_ROOT / "scenes" / "paper.json").with_robot("scara4"))
@@ -733,7 +753,8 @@ def test_sortcell_verify_takes_the_scene_flag(paper_program, tmp_path, capsys):
 # ----------------------------------------------------------------- a bug in the planner's world model
 def test_a_belt_speed_read_1_15x_too_high_by_the_planner_is_caught(monkeypatch):
     from app.planning.problem import Problem
-    from app.world.scene import Scene, load_scene
+    from app.world.scene import Scene
+    from app.world.scene_file import load_scene
 
     true_p_world_cube = Scene.p_world_cube_of  # the one motion law of every cube, fed ones too
 
@@ -753,7 +774,7 @@ def test_a_base_yaw_flipped_by_the_planner_is_caught(monkeypatch):
     import app.world.frames
     import app.world.kinematics
     from app.planning.problem import Problem
-    from app.world.scene import load_scene
+    from app.world.scene_file import load_scene
 
     true_T = app.world.frames.T_world_base_from
 
@@ -765,7 +786,7 @@ def test_a_base_yaw_flipped_by_the_planner_is_caught(monkeypatch):
     scene = load_scene(DATA_ROOT / "scenes" / "paper.json")
     data = copy.deepcopy(scene.data)
     data["robot"]["base_yaw"] = 0.2
-    from app.world.scene import scene_from_dict
+    from app.world.scene_file import scene_from_dict
 
     problem = Problem(scene_from_dict(data, source="turned"))
     program = compile_program(simulate(problem, arrival_order(problem.scene)), planner=PLANNER).to_dict()

@@ -13,10 +13,11 @@ import pytest
 from app.paths import DATA_ROOT
 from app.planning.problem import Problem
 from app.planning.schedule import simulate
-from app.programs.format import ProgramError, compile_program
+from app.programs.compile import compile_program
+from app.programs.format import ProgramError
+from app.verify import EXIT_INVALID, EXIT_MALFORMED, EXIT_VALID, verify_file, verify_program
 from app.verify.cell import CELL_SCHEMA, CellError, check_cell_programs, projection
-from app.verify.program import EXIT_INVALID, EXIT_MALFORMED, EXIT_VALID, verify_file, verify_program
-from app.world.scene import scene_from_dict
+from app.world.scene_file import scene_from_dict
 
 GAP_M = 1.0  # r2 stands 1 m downstream of r1: their reaches (about 0.43 m each) never meet
 PLANNER = {"name": "hand", "seed": 0, "params": {}, "plan_time_s": 0.0}
@@ -443,10 +444,27 @@ def test_check_cell_programs_wants_a_program_for_every_robot_of_the_scene():
 
 
 def test_the_cell_checks_import_nothing_of_the_planner_nor_its_model_of_the_world():
+    forbidden = (
+        "placo",
+        "app.planning",
+        "app.planning.problem",
+        "app.planning.schedule",
+        "app.world",
+        "app.world.collision",
+        "app.world.frames",
+        "app.world.kinematics",
+        "app.world.robot",
+        "app.world.scene",
+        "app.world.timing",
+        "app.line",
+        "app.line.engine",
+        "app.experiments",
+        "app.ui",
+        "app.cli",
+    )
     code = (
-        "import sys, app.verify.cell, app.world.collision; "
-        "print([m for m in ('placo', 'app.world.robot', 'app.world.scene', 'app.world.kinematics', 'app.planning.problem', 'app.planning', "
-        "'app.planning.schedule', 'app.world.frames', 'app.world.timing', 'app.line.engine') if m in sys.modules])"
+        "import sys, app.verify.cell, app.verify.distance, app.verify.files; "
+        f"print([m for m in {forbidden!r} if m in sys.modules])"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=DATA_ROOT)
     assert out.stdout.strip() == "[]"

@@ -14,7 +14,7 @@ import zipfile
 from app.errors import SortCellError
 from app.line.engine import LineRun, cell_manifest
 from app.programs.format import Program, dumps_program
-from app.verify.cell import check_cell_programs
+from app.verify import check_cell_programs
 from app.world.collision import CLEARANCE_M
 
 MANIFEST_FILE = "cell.json"

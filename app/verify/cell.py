@@ -1,14 +1,14 @@
-"""Independent check of a cell of several robots (sortcell.cell/1): each program alone, then across them.
+"""The checks across a cell of several robots (sortcell.cell/1): projections, claims, collisions, totals.
 
 A line with one to four robots along a belt writes one sortcell.program/1 per robot and a manifest,
 cell.json, naming the several-robot scene, each robot's program file and the totals. Each program is
 valid alone (app.verify.program replays it); what only the cell as a whole can show is checked here: every
 program runs in the projection of the cell's scene for its robot, no cube is gripped by two robots
 nor approached after another robot took it, each program's summary.taken_elsewhere is exactly the
-others' grips, no two robots' bodies (with the cubes they carry) come within the clearance (coal, by
-app.world.collision, on a common time grid: a robot holds its last pose after its program ends), and the
-totals add up. Like
-app.verify.program, nothing here shares code with the planner's model of the world.
+others' grips, no two robots' bodies (with the cubes they carry) come within the clearance (the
+verifier's own distance check, app.verify.distance, on a common time grid: a robot holds its last pose
+after its program ends), and the totals add up. Like app.verify.program, nothing here shares code with
+the planner's model of the world.
 """
 
 from __future__ import annotations
@@ -22,26 +22,21 @@ from typing import Any
 import numpy as np
 
 from app.errors import SortCellError
-from app.io.strict_json import read_json, schema_error
+from app.io.strict_json import schema_error
 from app.paths import SCHEMAS_DIR
 from app.programs.format import CELL_FORMAT, ProgramError, load_program
-from app.verify.program import (
-    EXIT_INVALID,
-    EXIT_MALFORMED,
-    EXIT_VALID,
-    TIME_TOL,
-    _load_model,
-    _read_cell,
-    _scene_difference,
-    verify_program,
-)
-from app.world.collision import CLEARANCE_M, Body, Payload, min_distance
+from app.verify.distance import Carried, RobotBody, closest_approach
+from app.verify.program import load_model, verify_program
+from app.verify.replay import TIME_TOL
+from app.verify.scene import read_scene, scene_difference
 
 CELL_SCHEMA = SCHEMAS_DIR / "cell.schema.json"
+# m: the cell's stated clearance, the least distance robots keep between their bodies (sortcell line
+# plans for it); a manifest may ask for more, never less
+CLEARANCE_M = 0.010
 ROBOT_ID = re.compile(r"[A-Za-z0-9_-]{1,32}")
 MAX_ROBOTS = 4
 CLEARANCE_TOL = 1e-9  # m: float slack on the clearance
-EXACT_BELOW_M = 0.05  # m: robot distances are exact below this (the closest approach is named when under it)
 VALUE_TOL = 1e-9  # points: a manifest's value against its programs' summaries
 DT_TOL = 1e-12  # s: programs of one cell share their trajectory's dt
 
@@ -113,8 +108,8 @@ def _check_projections(scene: dict[str, Any], programs: dict[str, dict[str, Any]
     for rid, data in programs.items():
         mine = data["scene"]
         real = projection(scene, rid)
-        theirs = _read_cell(real, f"scene (projection for {rid})", CellError)
-        difference = _scene_difference(_read_cell(mine, f"{rid}: scene", ProgramError), theirs, "the cell's scene")
+        theirs = read_scene(real, f"scene (projection for {rid})", CellError)
+        difference = scene_difference(read_scene(mine, f"{rid}: scene", ProgramError), theirs, "the cell's scene")
         if difference:
             lines.append(f"{rid}: {difference}")
         if mine["robot"].get("id") != rid:
@@ -173,14 +168,14 @@ def _check_claims(programs: dict[str, dict[str, Any]]) -> list[str]:
     return lines
 
 
-def _bodies(scene: dict[str, Any], programs: dict[str, dict[str, Any]]) -> dict[str, Body]:
-    """Each robot's collision body: its model's URDF, at the cell's placement, in its program's joint order."""
+def _bodies(scene: dict[str, Any], programs: dict[str, dict[str, Any]]) -> dict[str, RobotBody]:
+    """Each robot's body: its model's URDF, at the cell's placement, in its program's joint order."""
     placed = {r["id"]: r for r in _robots_of(scene, "scene")}
     bodies = {}
     for rid, data in programs.items():
-        _, urdf = _load_model(data["robot"], rid)
+        _, urdf = load_model(data["robot"], rid)
         rob = placed[rid]
-        bodies[rid] = Body(
+        bodies[rid] = RobotBody(
             urdf,
             base_xyz=[float(x) for x in rob["base_xyz"]],
             base_yaw=float(rob["base_yaw"]),
@@ -190,7 +185,7 @@ def _bodies(scene: dict[str, Any], programs: dict[str, dict[str, Any]]) -> dict[
     return bodies
 
 
-def _payload(data: dict[str, Any], body: Body, q: np.ndarray, dt: float) -> Payload | None:
+def _carried(data: dict[str, Any], body: RobotBody, q: np.ndarray, dt: float) -> Carried | None:
     """The cubes a program carries, from each grip to its release, rigid on the tool as they were gripped.
 
     At the grip the cube sits on the belt (axis-aligned with it) with its top face's centre at the tool;
@@ -202,7 +197,7 @@ def _payload(data: dict[str, Any], body: Body, q: np.ndarray, dt: float) -> Payl
     direction = direction / np.linalg.norm(direction)
     R_world_belt = np.column_stack([direction, [-direction[1], direction[0], 0.0], [0.0, 0.0, 1.0]])
     frame = data["robot"]["tool_frame"]
-    size, T_frame_cube = np.zeros(len(q)), np.broadcast_to(np.eye(4), (len(q), 4, 4)).copy()
+    edge, T_frame_cube = np.zeros(len(q)), np.broadcast_to(np.eye(4), (len(q), 4, 4)).copy()
     cube = [""] * len(q)
     held: dict[str, int] = {}
     for e in data["events"]:
@@ -210,21 +205,24 @@ def _payload(data: dict[str, Any], body: Body, q: np.ndarray, dt: float) -> Payl
         if e["type"] == "grip" and e["cube"] in sizes:
             held[e["cube"]] = n
         elif e["type"] == "release" and e["cube"] in held:
-            n_grip, edge = held.pop(e["cube"]), sizes[e["cube"]]
-            T_world_tool = body.link_poses(q[n_grip])[frame][0]
+            n_grip, size = held.pop(e["cube"]), sizes[e["cube"]]
+            links = body.link_poses(q[n_grip : n_grip + 1])
+            if frame not in links:
+                raise CellError(f"{body.name}: robot.tool_frame: {frame!r} is not a link of its URDF")
+            T_world_tool = links[frame][0]
             T_world_cube = np.eye(4)
             T_world_cube[:3, :3] = R_world_belt
-            T_world_cube[:3, 3] = T_world_tool[:3, 3] - [0.0, 0.0, edge / 2]
-            size[n_grip:n] = edge
+            T_world_cube[:3, 3] = T_world_tool[:3, 3] - [0.0, 0.0, size / 2]
+            edge[n_grip:n] = size
             cube[n_grip:n] = [e["cube"]] * (n - n_grip)
             T_frame_cube[n_grip:n] = np.linalg.inv(T_world_tool) @ T_world_cube
-    if not np.any(size > 0):
+    if not np.any(edge > 0):
         return None
-    return Payload(frame=frame, size=size, T_frame_cube=T_frame_cube, cube=tuple(cube))
+    return Carried(frame=frame, cube=tuple(cube), edge=edge, T_frame_cube=T_frame_cube)
 
 
 def _check_collisions(scene: dict[str, Any], programs: dict[str, dict[str, Any]], clearance_m: float) -> list[str]:
-    """For every pair of robots, on the common time grid, min body distance >= clearance_m (one line per pair)."""
+    """For every pair of robots, on the common time grid, their bodies keep clearance_m (one line per pair)."""
     dts = {rid: float(data["trajectory"]["dt"]) for rid, data in programs.items()}
     if max(dts.values()) - min(dts.values()) > DT_TOL:
         shown = ", ".join(f"{rid} {dt:g} s" for rid, dt in dts.items())
@@ -236,25 +234,20 @@ def _check_collisions(scene: dict[str, Any], programs: dict[str, dict[str, Any]]
     for rid, data in programs.items():
         own = np.asarray(data["trajectory"]["q"], dtype=float)
         q[rid] = np.concatenate([own, np.repeat(own[-1:], n_samples - len(own), axis=0)])  # holds its last pose
-    payloads = {rid: _payload(programs[rid], bodies[rid], q[rid], dt) for rid in programs}
+    carried = {rid: _carried(programs[rid], bodies[rid], q[rid], dt) for rid in programs}
     lines = []
     ids = list(programs)
     for n, r1 in enumerate(ids):
         for r2 in ids[n + 1 :]:
-            d, (shape_1, shape_2) = min_distance(
-                bodies[r1],
-                q[r1],
-                bodies[r2],
-                q[r2],
-                exact_below=max(EXACT_BELOW_M, 2 * clearance_m),
-                payload_a=payloads[r1],
-                payload_b=payloads[r2],
+            a, b = bodies[r1], bodies[r2]
+            near = closest_approach(
+                a, q[r1], b, q[r2], below=clearance_m, carried_a=carried[r1], carried_b=carried[r2]
             )
-            m = int(np.argmin(d))
-            if d[m] < clearance_m - CLEARANCE_TOL:
+            if near is not None and near.distance < clearance_m - CLEARANCE_TOL:
+                d, t = near.distance * 1e3, near.sample * dt
                 lines.append(
-                    f"collision: {r1} and {r2} come {d[m] * 1e3:.1f} mm apart at t={m * dt:.2f} s ({shape_1} of "
-                    f"{r1}, {shape_2} of {r2}; min {clearance_m * 1e3:g} mm)"
+                    f"collision: {r1} and {r2} come {d:.1f} mm apart at t={t:.2f} s ({near.shape_a} of {r1}, "
+                    f"{near.shape_b} of {r2}; min {clearance_m * 1e3:g} mm)"
                 )
     return lines
 
@@ -269,7 +262,8 @@ def check_cell_programs(
     the projections, the claims (no cube gripped twice, no approach onto a cube another robot already
     took, taken_elsewhere exact) and the clearance between every pair of robots; not each program
     alone (`app.verify.program.verify_program` does that). Raises CellError when the scene or the ids are
-    malformed, ProgramError when a program's robot model cannot be read.
+    malformed, ProgramError when a program's robot model cannot be read, DistanceError when its URDF
+    cannot be measured.
     """
     robots = _robots_of(scene_dict, "scene")
     ids = [r["id"] for r in robots]
@@ -325,48 +319,41 @@ def _check_totals(manifest: dict[str, Any], programs: dict[str, dict[str, Any]])
     return lines
 
 
-def verify_cell_file(path: str | Path, manifest: Any = None) -> tuple[int, list[str]]:
-    """Verify a cell manifest (sortcell.cell/1) and every program it lists; (exit code, lines) for the CLI.
+def check_manifest(path: Path, manifest: Any) -> list[str]:
+    """Failures of a cell manifest (sortcell.cell/1, parsed from `path`) and every program it lists, one line each.
 
-    `manifest` is the file's parsed JSON when the caller has read it already. 0: valid. 1: one line per
-    failed check, a program's own failures prefixed with its robot id. 2: the manifest, a program or
-    a robot model is unreadable or malformed; one line naming the file and the field.
+    A program's own failures are prefixed with its robot id. Raises CellError (or ProgramError, or the
+    distance check's error) when the manifest, a program or a robot model is unreadable or malformed.
     """
-    path = Path(path)
     source = str(path)
-    try:
-        if manifest is None:
-            manifest = read_json(path, CellError)
-        problem = schema_error(CELL_SCHEMA, manifest)
-        if problem:
-            raise CellError(f"{source}: {problem}")
-        robots = _robots_of(manifest["scene"], f"{source}: scene")
-        ids = [entry["id"] for entry in manifest["robots"]]
-        for k, rid in enumerate(ids):
-            if rid in ids[:k]:
-                raise CellError(f"{source}: robots[{k}].id: duplicate robot id {rid!r}")
-        if ids != [r["id"] for r in robots]:
-            raise CellError(f"{source}: robots: ids {ids} are not the scene's robots {[r['id'] for r in robots]}")
-        folder = path.parent
-        files = {
-            entry["id"]: _program_path(folder, entry["program"], f"robots[{k}].program", source)
-            for k, entry in enumerate(manifest["robots"])
-        }
-        programs = {rid: load_program(file) for rid, file in files.items()}
-        lines: list[str] = []
-        for rid, file in files.items():
-            lines += [f"{rid}: {line}" for line in verify_program(programs[rid], source=str(file))]
-        lines += _check_same_programs(files)
-        clearance = float(manifest["clearance_m"])
-        if clearance < CLEARANCE_M - CLEARANCE_TOL:
-            lines.append(
-                f"cell: clearance_m is {clearance * 1e3:g} mm, below the {CLEARANCE_M * 1e3:g} mm robots keep"
-            )
-        lines += check_cell_programs(manifest["scene"], programs, clearance_m=max(clearance, CLEARANCE_M))
-        lines += _check_totals(manifest, programs)
-    except SortCellError as exc:
-        return EXIT_MALFORMED, [" ".join(str(exc).split())]
-    return (EXIT_INVALID if lines else EXIT_VALID), lines
+    problem = schema_error(CELL_SCHEMA, manifest)
+    if problem:
+        raise CellError(f"{source}: {problem}")
+    robots = _robots_of(manifest["scene"], f"{source}: scene")
+    ids = [entry["id"] for entry in manifest["robots"]]
+    for k, rid in enumerate(ids):
+        if rid in ids[:k]:
+            raise CellError(f"{source}: robots[{k}].id: duplicate robot id {rid!r}")
+    if ids != [r["id"] for r in robots]:
+        raise CellError(f"{source}: robots: ids {ids} are not the scene's robots {[r['id'] for r in robots]}")
+    folder = path.parent
+    files = {
+        entry["id"]: _program_path(folder, entry["program"], f"robots[{k}].program", source)
+        for k, entry in enumerate(manifest["robots"])
+    }
+    programs = {rid: load_program(file) for rid, file in files.items()}
+    lines: list[str] = []
+    for rid, file in files.items():
+        lines += [f"{rid}: {line}" for line in verify_program(programs[rid], source=str(file))]
+    lines += _check_same_programs(files)
+    clearance = float(manifest["clearance_m"])
+    if clearance < CLEARANCE_M - CLEARANCE_TOL:
+        lines.append(
+            f"cell: clearance_m is {clearance * 1e3:g} mm, below the {CLEARANCE_M * 1e3:g} mm robots keep"
+        )
+    lines += check_cell_programs(manifest["scene"], programs, clearance_m=max(clearance, CLEARANCE_M))
+    lines += _check_totals(manifest, programs)
+    return lines
 
 
 def _check_same_programs(files: dict[str, Path]) -> list[str]:

@@ -1,50 +1,44 @@
-"""Independent check of a robot program: replays its trajectory with yourdfpy FK against the moving cubes.
+"""The checks of one robot program: its robot model, limits, timing, grips and releases, clearance, summary.
 
-Nothing here shares code with the planner's model of the world: not the planner, the problem tables,
-the simulator, placo, nor app.world.scene or app.world.frames. The cell is read straight from the scene the program
-carries (validated against the scene file format's JSON Schema, nothing more), and the cubes' motion
-on the belt, the belt frame and the base pose are worked out below, from the file formats alone, so a
-bug in the planner's world model cannot hide itself by passing through the same code twice. The
-program file, that scene and the robot model it names (robots/<model>/, or a user's folder by absolute
-path: its robot.json and URDF) are the whole input; with `reference` the scene is also compared with
-the real scene file. The program's URDF must be that model's: limits are always checked against the
-model itself. Each failed check is one line of text. In a cell of several robots a program lists the
-cubes other robots grip (summary.taken_elsewhere): each leaves the belt at its t_grip, and this program
-must neither grip it nor start an approach onto it from then on; app.verify.cell checks the cell whole.
+Each failed check is one line of text. The program file, the scene it carries (read by
+app.verify.scene) and the robot model it names (robots/<model>/, or a user's folder by absolute path:
+its robot.json and URDF) are the whole input, replayed by app.verify.replay with yourdfpy FK against
+the cubes moving on the belt; with `reference` the scene is also compared with the real scene file.
+The program's URDF must be that model's: limits are always checked against the model itself. In a
+cell of several robots a program lists the cubes other robots grip (summary.taken_elsewhere): each
+leaves the belt at its t_grip, and this program must neither grip it nor start an approach onto it
+from then on; app.verify.cell checks the cell whole. Nothing here shares code with the planner's model
+of the world (the planner, the problem tables, the simulator, placo, app.world).
 """
 
 from __future__ import annotations
 
 import math
 import re
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yourdfpy
 
-from app.errors import SceneError, SortCellError
-from app.io.strict_json import read_json, schema_error
-from app.paths import DATA_ROOT, ROBOTS_DIR, SCHEMAS_DIR
-from app.programs.format import CELL_FORMAT, ProgramError, validate_program
-from app.world.collision import through_joint
+from app.errors import SceneError
+from app.io.strict_json import read_json
+from app.paths import DATA_ROOT, ROBOTS_DIR
+from app.programs.format import ProgramError
+from app.verify.replay import TIME_TOL, Replay
+from app.verify.scene import Scene, read_scene, scene_difference
 
-SCENE_SCHEMA = SCHEMAS_DIR / "scene.schema.json"  # the scene file format, sortcell.scene/1
 GRIP_TOL = 2e-3  # m: tool origin to the centre of the cube's top face at a grip and while tracking
 TOOL_DOWN_TOL = math.radians(1.0)  # rad: tool frame's z axis to world -z at a grip and while tracking
 CLEAR_TOL = 0.5e-3  # m: how far the tool may dip below a cube's top face inside its footprint (IK noise)
-TIME_TOL = 1e-6  # s: instruction and event times
 Q_TOL = 1e-6  # rad or m: instruction targets against the trajectory
 XYZ_TOL = 1e-6  # m: an instruction's xyz against FK of its q, the program's base against the scene's
-SCENE_TOL = 1e-9  # m, m/s, rad, points: the program's scene against the real scene file (--scene)
 CLEAR_BLOCK = 200_000  # samples x cubes compared at a time by the clearance check: bounded memory
 LIMIT_REL_TOL = 1e-6  # share of a limit that finite differences may exceed it by (float noise)
 LIMIT_ABS_TOL = 1e-9  # rad, rad/s, rad/s^2 (or m ...): absolute slack on the same
-EXIT_VALID, EXIT_INVALID, EXIT_MALFORMED = 0, 1, 2
 MODEL_NAME = re.compile(r"[A-Za-z0-9_-]+")  # robot.model: a plain folder name of ROBOTS_DIR
 
 
+# ---------------------------------------------------------------------------------------------- model
 def _shown(path: Path) -> str:
     """`path` relative to the repository root when it lies inside it."""
     try:
@@ -74,7 +68,7 @@ def _model_dir(model: Any, source: str) -> Path:
     )
 
 
-def _load_model(rob: dict[str, Any], source: str) -> tuple[dict[str, Any], Path]:
+def load_model(rob: dict[str, Any], source: str) -> tuple[dict[str, Any], Path]:
     """robot.json of the program's robot.model and the path of its URDF.
 
     The program's robot.urdf must resolve to exactly that URDF: a program cannot bring its own limits.
@@ -108,285 +102,12 @@ def _load_model(rob: dict[str, Any], source: str) -> tuple[dict[str, Any], Path]
     return spec, expected
 
 
-# ----------------------------------------------------------------------------------------------- cell
-@dataclass(frozen=True, kw_only=True)
-class _Cell:
-    """The cell of a scene (sortcell.scene/1) as verify reads it: arrays in the world frame, m, s."""
-
-    model: str
-    base_xyz: np.ndarray  # (3,) m
-    base_yaw: float  # rad about world z
-    start: np.ndarray  # (3,) m: upstream end of the belt, top surface, centre line
-    direction: np.ndarray  # (3,) unit: direction of travel
-    lateral: np.ndarray  # (3,) unit: across the belt, to the left of the direction of travel
-    length: float  # m
-    width: float  # m
-    speed: float  # m/s
-    values: dict[str, float]  # material -> points
-    bins: dict[str, tuple[np.ndarray, np.ndarray]]  # material -> (centre (3,) m, size (3,) m)
-    ids: tuple[str, ...]
-    materials: tuple[str, ...]  # of each cube
-    p0: np.ndarray  # (N, 3) m: cube centres at t = 0
-    size: np.ndarray  # (N,) m: cube edge lengths
-
-    def index(self, cube_id: str) -> int | None:
-        return self.ids.index(cube_id) if cube_id in self.ids else None
-
-    def top(self, i: int, t: float) -> np.ndarray:
-        """(3,) m centre of cube i's top face at time t (s) while the belt carries it."""
-        return self.p0[i] + self.speed * t * self.direction + np.array([0.0, 0.0, self.size[i] / 2])
-
-    def leave_time(self, i: int) -> float:
-        """s: when cube i's centre passes the belt's end, where it is lost."""
-        return float((self.length - (self.p0[i] - self.start) @ self.direction) / self.speed)
-
-    def T_world_base(self) -> np.ndarray:
-        """(4, 4) pose of the robot base: at base_xyz, turned by base_yaw about world z."""
-        c, s = math.cos(self.base_yaw), math.sin(self.base_yaw)
-        T = np.eye(4)
-        T[:2, :2] = [[c, -s], [s, c]]
-        T[:3, 3] = self.base_xyz
-        return T
-
-
-def _read_cell(data: Any, source: str, error: type[SortCellError]) -> _Cell:
-    """The cell a sortcell.scene/1 dict describes; `error` (naming `source` and the field) if it is no scene."""
-    problem = schema_error(SCENE_SCHEMA, data)
-    if problem:
-        raise error(f"{source}: {problem}")
-
-    def num(value: Any, field: str) -> np.ndarray:
-        """`value` (a number or list of them) as floats; `error` naming `field` when one is not a finite float."""
-        try:
-            a = np.asarray(value, dtype=float)
-        except (OverflowError, ValueError, TypeError):  # e.g. an integer of hundreds of digits
-            a = np.array(math.inf)
-        if not np.all(np.isfinite(a)):
-            raise error(f"{source}: {field}: must be finite numbers")
-        return a
-
-    rob, conv = data["robot"], data["conveyor"]
-    direction = num(conv["direction"], "conveyor.direction")
-    norm = float(np.linalg.norm(direction))
-    if not (1e-9 < norm < math.inf):
-        raise error(f"{source}: conveyor.direction: must be a non-zero finite vector")
-    direction = direction / norm
-    if abs(direction[2]) > 1e-6:
-        raise error(f"{source}: conveyor.direction: the belt must be horizontal (z component 0)")
-    values = {name: float(num(m["value"], f"materials.{name}.value")) for name, m in data["materials"].items()}
-    bins: dict[str, tuple[np.ndarray, np.ndarray]] = {}
-    for b, bd in enumerate(data["bins"]):
-        if bd["material"] not in values:
-            raise error(f"{source}: bins[{b}].material: unknown material {bd['material']!r}")
-        if bd["material"] in bins:
-            raise error(f"{source}: bins[{b}].material: a second bin for {bd['material']!r}")
-        bins[bd["material"]] = (
-            num(bd["center_xyz"], f"bins[{b}].center_xyz"),
-            num(bd["size_xyz"], f"bins[{b}].size_xyz"),
-        )
-    ids: list[str] = []
-    for k, cd in enumerate(data["cubes"]):
-        if cd["id"] in ids:
-            raise error(f"{source}: cubes[{k}].id: duplicate cube id {cd['id']!r}")
-        if cd["material"] not in bins:
-            raise error(f"{source}: cubes[{k}].material: {cd['material']!r} has no bin in the scene")
-        ids.append(cd["id"])
-    return _Cell(
-        model=rob["model"],
-        base_xyz=num(rob["base_xyz"], "robot.base_xyz"),
-        base_yaw=float(num(rob["base_yaw"], "robot.base_yaw")),
-        start=num(conv["start_xyz"], "conveyor.start_xyz"),
-        direction=direction,
-        lateral=np.array([-direction[1], direction[0], 0.0]),  # z x direction
-        length=float(num(conv["length"], "conveyor.length")),
-        width=float(num(conv["width"], "conveyor.width")),
-        speed=float(num(conv["speed"], "conveyor.speed")),
-        values=values,
-        bins=bins,
-        ids=tuple(ids),
-        materials=tuple(cd["material"] for cd in data["cubes"]),
-        p0=np.array([num(cd["xyz"], f"cubes[{k}].xyz") for k, cd in enumerate(data["cubes"])]).reshape(-1, 3),
-        size=np.array([float(num(cd["size"], f"cubes[{k}].size")) for k, cd in enumerate(data["cubes"])]),
-    )
-
-
-def _num(x: Any) -> str:
-    if isinstance(x, np.ndarray):
-        return "[" + ", ".join(_num(v) for v in x) + "]"
-    return f"{x:.10g}"
-
-
-def _scene_difference(cell: _Cell, real: _Cell, real_name: str) -> str | None:
-    """The first way the program's scene differs from the real scene file, as one line, or None."""
-
-    def differ(a: Any, b: Any) -> bool:
-        return bool(np.max(np.abs(np.asarray(a, dtype=float) - np.asarray(b, dtype=float))) > SCENE_TOL)
-
-    def line(field: str, mine: Any, theirs: Any) -> str:
-        return f"scene: {field}: {_num(mine)} in the program, {_num(theirs)} in {real_name}"
-
-    def missing(field: str, name: str, in_program: bool) -> str:
-        where = (
-            f"in the program but not in {real_name}" if in_program else f"in {real_name} but not in the program"
-        )
-        return f"scene: {field}: {name} is {where}"
-
-    pairs: list[tuple[str, Any, Any]] = [
-        ("robot.base_xyz", cell.base_xyz, real.base_xyz),
-        ("robot.base_yaw", cell.base_yaw, real.base_yaw),
-        ("conveyor.start_xyz", cell.start, real.start),
-        ("conveyor.direction", cell.direction, real.direction),
-        ("conveyor.length", cell.length, real.length),
-        ("conveyor.width", cell.width, real.width),
-        ("conveyor.speed", cell.speed, real.speed),
-    ]
-    for field, mine, theirs in pairs:
-        if differ(mine, theirs):
-            return line(field, mine, theirs)
-    for group, mine_keys, their_keys in (
-        ("materials", cell.values, real.values),
-        ("bins", cell.bins, real.bins),
-        ("cubes", cell.ids, real.ids),
-    ):
-        for name in mine_keys:
-            if name not in their_keys:
-                return missing(group, name, in_program=True)
-        for name in their_keys:
-            if name not in mine_keys:
-                return missing(group, name, in_program=False)
-    for name, value in cell.values.items():
-        if differ(value, real.values[name]):
-            return line(f"materials.{name}.value", value, real.values[name])
-    for name, (center, size) in cell.bins.items():
-        for key, mine, theirs in (
-            ("center_xyz", center, real.bins[name][0]),
-            ("size_xyz", size, real.bins[name][1]),
-        ):
-            if differ(mine, theirs):
-                return line(f"bins[{name}].{key}", mine, theirs)
-    for i, cid in enumerate(cell.ids):
-        r = real.ids.index(cid)
-        if cell.materials[i] != real.materials[r]:
-            mine, theirs = cell.materials[i], real.materials[r]
-            return f"scene: cubes[{cid}].material: {mine} in the program, {theirs} in {real_name}"
-        for key, mine, theirs in (("xyz", cell.p0[i], real.p0[r]), ("size", cell.size[i], real.size[r])):
-            if differ(mine, theirs):
-                return line(f"cubes[{cid}].{key}", mine, theirs)
-    return None
-
-
-def _chain(urdf: yourdfpy.URDF, base_link: str, tool_frame: str, names: list[str], source: str) -> list[Any]:
-    """The URDF joints from base_link down to tool_frame, in that order (for FK of many samples at once)."""
-    by_child = {j.child: j for j in urdf.robot.joints}
-    chain, link = [], tool_frame
-    while link != base_link:
-        if link not in by_child:
-            raise ProgramError(f"{source}: robot.tool_frame: {tool_frame!r} does not hang below {base_link!r}")
-        joint = by_child[link]
-        if joint.type not in ("fixed", "revolute", "continuous", "prismatic") or joint.mimic is not None:
-            kind = f"{joint.type}, mimic" if joint.mimic is not None else joint.type
-            raise ProgramError(f"{source}: robot.urdf: joint {joint.name} ({kind}) is not supported")
-        if joint.type != "fixed" and joint.name not in names:
-            raise ProgramError(f"{source}: robot.joint_names: joint {joint.name} is missing")
-        chain.append(joint)
-        link = joint.parent
-    return chain[::-1]
-
-
-class _Replay:
-    """The trajectory of a program with FK of its samples and the cell it runs in."""
-
-    def __init__(self, data: dict[str, Any], cell: _Cell, source: str) -> None:
-        rob = data["robot"]
-        self.spec, urdf_path = _load_model(rob, source)
-        try:
-            self.urdf = yourdfpy.URDF.load(str(urdf_path), load_meshes=False, build_collision_scene_graph=False)
-        except Exception as exc:  # yourdfpy raises many kinds; all mean "unusable URDF"
-            raise ProgramError(f"{source}: robot.urdf: cannot load {rob['urdf']}: {exc}") from None
-        if list(self.urdf.actuated_joint_names) != list(rob["joint_names"]):
-            raise ProgramError(
-                f"{source}: robot.joint_names: {rob['joint_names']} are not the actuated joints of "
-                f"{rob['urdf']} ({list(self.urdf.actuated_joint_names)})"
-            )
-        self.base_link = rob.get("base_link", self.urdf.base_link)
-        for key, link in (("tool_frame", rob["tool_frame"]), ("base_link", self.base_link)):
-            if link not in self.urdf.link_map:
-                raise ProgramError(f"{source}: robot.{key}: {link!r} is not a link of {rob['urdf']}")
-        self.tool_frame = rob["tool_frame"]
-        acc = self.spec.get("acceleration_limits")
-        if (
-            not isinstance(acc, list)
-            or len(acc) != len(rob["joint_names"])
-            or not all(
-                isinstance(a, int | float) and not isinstance(a, bool) and math.isfinite(a) and a > 0 for a in acc
-            )
-        ):
-            raise ProgramError(
-                f"{source}: robot.model: acceleration_limits of {rob['model']!r} in its robot.json must be "
-                f"{len(rob['joint_names'])} positive numbers"
-            )
-        self.acc_model = np.asarray(acc, dtype=float)
-        self.cell = cell
-        self.T_world_base = cell.T_world_base()
-        self.names = list(rob["joint_names"])
-        self.chain = _chain(self.urdf, self.base_link, self.tool_frame, self.names, source)
-        joints = {j.name: j for j in self.urdf.robot.joints}
-        self.units = ["m" if joints[n].type == "prismatic" else "rad" for n in self.names]
-        self.dt = float(data["trajectory"]["dt"])
-        self.t = np.asarray(data["trajectory"]["t"], dtype=float)
-        self.q = np.asarray(data["trajectory"]["q"], dtype=float)
-        self.v_max = np.asarray(rob["limits"]["velocity"], dtype=float)
-        self._pose: dict[int, np.ndarray] = {}
-
-    def pose(self, q: np.ndarray) -> np.ndarray:
-        """(4, 4) world pose of the tool frame (m) for joints q (n_joints,), by yourdfpy."""
-        self.urdf.update_cfg(np.asarray(q, dtype=float))
-        return self.T_world_base @ self.urdf.get_transform(self.tool_frame, self.base_link)
-
-    def fk(self, q: np.ndarray) -> np.ndarray:
-        """(3,) m world position of the tool frame for joints q (n_joints,)."""
-        return self.pose(q)[:3, 3]
-
-    def tool_path(self) -> np.ndarray:
-        """(M, 3) m world tool position at every trajectory sample, all at once.
-
-        The same chain of URDF joints (as yourdfpy parses them) that `pose` walks one sample at a time,
-        composed for every sample in one go; the tests hold it to yourdfpy's own FK.
-        """
-        T = np.broadcast_to(self.T_world_base, (len(self.q), 4, 4)).copy()
-        for joint in self.chain:
-            value = self.q[:, self.names.index(joint.name)] if joint.type != "fixed" else None
-            T = through_joint(T, joint, value)
-        return T[:, :3, 3]
-
-    def _pose_at(self, n: int) -> np.ndarray:
-        if n not in self._pose:
-            self._pose[n] = self.pose(self.q[n])
-        return self._pose[n]
-
-    def tool(self, n: int) -> np.ndarray:
-        """(3,) m world tool position at trajectory sample n (cached)."""
-        return self._pose_at(n)[:3, 3]
-
-    def tilt(self, n: int) -> float:
-        """rad between the tool frame's z axis and world -z (straight down) at trajectory sample n."""
-        return math.acos(min(1.0, max(-1.0, -float(self._pose_at(n)[2, 2]))))
-
-    def index_at(self, t: float) -> int:
-        """The first sample at or after time t (s), or the last sample when t is past the end."""
-        return min(int(np.searchsorted(self.t, t - TIME_TOL)), len(self.t) - 1)
-
-    def indices_within(self, t0: float, t1: float) -> np.ndarray:
-        """Samples with t0 <= t <= t1 (s), within TIME_TOL."""
-        return np.flatnonzero((self.t >= t0 - TIME_TOL) & (self.t <= t1 + TIME_TOL))
-
-
 def _fmt_xyz(p: np.ndarray) -> str:
     return "(" + ", ".join(f"{x:.4f}" for x in p) + ") m"
 
 
 # ---------------------------------------------------------------------------------------------- robot
-def _check_robot(data: dict[str, Any], rp: _Replay) -> list[str]:
+def _check_robot(data: dict[str, Any], rp: Replay) -> list[str]:
     """The program's limits are no looser than the robot model's, and it stands where the scene says."""
     rob, lines = data["robot"], []
     joints = {j.name: j for j in rp.urdf.robot.joints}
@@ -423,7 +144,7 @@ def _check_robot(data: dict[str, Any], rp: _Replay) -> list[str]:
 
 
 # --------------------------------------------------------------------------------------------- limits
-def _check_limits(data: dict[str, Any], rp: _Replay) -> list[str]:
+def _check_limits(data: dict[str, Any], rp: Replay) -> list[str]:
     """Positions, and velocities and accelerations by finite differences, within the limits (worst per joint)."""
     lim = data["robot"]["limits"]
     lo, hi = np.asarray(lim["position"], dtype=float).T
@@ -443,7 +164,7 @@ def _check_limits(data: dict[str, Any], rp: _Replay) -> list[str]:
 
 
 def _rate_lines(
-    rp: _Replay, what: str, order: int, limit: Any, per: str, rel_tol: float, abs_tol: float
+    rp: Replay, what: str, order: int, limit: Any, per: str, rel_tol: float, abs_tol: float
 ) -> list[str]:
     """The worst sample per joint whose `order`-th finite difference over dt exceeds its limit (with slack)."""
     if len(rp.q) <= order:
@@ -471,7 +192,7 @@ JERK_REL_TOL = 1e-6  # share of the jerk limit that third differences may exceed
 JERK_ABS_TOL = 1e-6  # rad/s^3 (or m/s^3): absolute slack on the same
 
 
-def _check_jerk(data: dict[str, Any], rp: _Replay) -> list[str]:
+def _check_jerk(data: dict[str, Any], rp: Replay) -> list[str]:
     """Jerk by third finite differences within robot.limits.jerk, which is no looser than the model's."""
     lim, n_joints, lines = data["robot"]["limits"], len(rp.names), []
     given, model = lim.get("jerk"), rp.spec.get("jerk_limits")
@@ -493,7 +214,7 @@ def _check_jerk(data: dict[str, Any], rp: _Replay) -> list[str]:
 
 
 # --------------------------------------------------------------------------------------------- timing
-def _check_timing(data: dict[str, Any], rp: _Replay) -> list[str]:
+def _check_timing(data: dict[str, Any], rp: Replay) -> list[str]:
     """Instructions are contiguous from t = 0, the trajectory spans them, and it passes through their targets."""
     lines, t, dt = [], rp.t, rp.dt
     if abs(t[0]) > TIME_TOL:
@@ -515,7 +236,7 @@ def _check_timing(data: dict[str, Any], rp: _Replay) -> list[str]:
     return lines
 
 
-def _check_instruction(k: int, ins: dict[str, Any], rp: _Replay) -> list[str]:
+def _check_instruction(k: int, ins: dict[str, Any], rp: Replay) -> list[str]:
     """One instruction against the trajectory: its q at its end time, its xyz by FK, holds and tracking."""
     lines, name = [], f"instructions[{k}] ({ins['type']})"
     t0, t1 = ins["t"], ins["t"] + ins["duration"]
@@ -589,7 +310,7 @@ def _check_event_instructions(data: dict[str, Any]) -> list[str]:
     return lines
 
 
-def _check_names(data: dict[str, Any], cell: _Cell) -> list[str]:
+def _check_names(data: dict[str, Any], cell: Scene) -> list[str]:
     """Every cube and bin an instruction, an event or the skipped list names is one of the scene's."""
     lines = []
     named = [(f"instructions[{k}] ({x['type']})", x) for k, x in enumerate(data["instructions"])]
@@ -605,7 +326,7 @@ def _check_names(data: dict[str, Any], cell: _Cell) -> list[str]:
     return lines
 
 
-def _check_events(data: dict[str, Any], rp: _Replay) -> tuple[list[str], list[int], dict[int, float]]:
+def _check_events(data: dict[str, Any], rp: Replay) -> tuple[list[str], list[int], dict[int, float]]:
     """Replay grips and releases.
 
     Returns the failed checks, the cubes (indices) really sorted, in order, and when each cube gripped
@@ -680,7 +401,7 @@ def _check_events(data: dict[str, Any], rp: _Replay) -> tuple[list[str], list[in
     return lines, sorted_cubes, gripped
 
 
-def _bin_below(rp: _Replay, n: int, size: float) -> str | None:
+def _bin_below(rp: Replay, n: int, size: float) -> str | None:
     """Material of the bin a cube of edge `size` (m) hanging from the tool at sample n drops into, or None."""
     p = rp.tool(n)
     for material, (center, box) in rp.cell.bins.items():
@@ -691,7 +412,7 @@ def _bin_below(rp: _Replay, n: int, size: float) -> str | None:
 
 
 # ------------------------------------------------------------------------------------------ clearance
-def _check_clearance(data: dict[str, Any], rp: _Replay, gripped: dict[int, float]) -> list[str]:
+def _check_clearance(data: dict[str, Any], rp: Replay, gripped: dict[int, float]) -> list[str]:
     """The tool never dips below the top face of a cube on the belt while inside that cube's footprint.
 
     A cube rides the belt from t = 0 until it is gripped (its grip sample is the approach's last, the
@@ -734,7 +455,7 @@ def _check_clearance(data: dict[str, Any], rp: _Replay, gripped: dict[int, float
 
 
 # ------------------------------------------------------------------------------------ taken elsewhere
-def _taken_elsewhere(data: dict[str, Any], cell: _Cell) -> dict[int, tuple[str, float]]:
+def _taken_elsewhere(data: dict[str, Any], cell: Scene) -> dict[int, tuple[str, float]]:
     """Cube index -> (robot, t_grip) of summary.taken_elsewhere: cubes another robot of the cell grips."""
     taken: dict[int, tuple[str, float]] = {}
     for entry in data["summary"].get("taken_elsewhere", []):
@@ -744,7 +465,7 @@ def _taken_elsewhere(data: dict[str, Any], cell: _Cell) -> dict[int, tuple[str, 
     return taken
 
 
-def _check_taken(data: dict[str, Any], cell: _Cell, gripped: dict[int, float]) -> list[str]:
+def _check_taken(data: dict[str, Any], cell: Scene, gripped: dict[int, float]) -> list[str]:
     """A cube another robot takes at t_grip: this program never grips it nor starts an approach onto it then.
 
     Listed once, by another robot than this program's own (the scene's robot.id, when it has one).
@@ -787,7 +508,7 @@ def _approaches(data: dict[str, Any]) -> dict[str, list[tuple[int, float]]]:
 
 # -------------------------------------------------------------------------------------------- summary
 def _check_summary(
-    data: dict[str, Any], cell: _Cell, sorted_cubes: list[int], gripped: dict[int, float]
+    data: dict[str, Any], cell: Scene, sorted_cubes: list[int], gripped: dict[int, float]
 ) -> list[str]:
     """The summary is what the replay really sorted: value, picks, counts, skipped; its cycle time is the end.
 
@@ -851,12 +572,13 @@ def verify_program(
     robot.urdf is not that model's URDF, or the URDF does not match its joints; SceneError when the
     reference is not a scene.
     """
-    cell = _read_cell(data["scene"], f"{source}: scene", ProgramError)
+    cell = read_scene(data["scene"], f"{source}: scene", ProgramError)
     lines = []
     if reference is not None:
-        difference = _scene_difference(cell, _read_cell(reference, reference_source, SceneError), reference_source)
+        difference = scene_difference(cell, read_scene(reference, reference_source, SceneError), reference_source)
         lines += [difference] if difference else []
-    rp = _Replay(data, cell, source)
+    spec, urdf_path = load_model(data["robot"], source)
+    rp = Replay(data, cell, spec, urdf_path, source)
     lines += _check_names(data, cell)
     lines += _check_robot(data, rp)
     lines += _check_limits(data, rp)
@@ -873,37 +595,3 @@ def verify_program(
     lines += _check_clearance(data, rp, off_belt)
     lines += _check_summary(data, cell, sorted_cubes, gripped)
     return lines
-
-
-def check_cell_programs(
-    scene_dict: dict[str, Any], programs: dict[str, dict[str, Any]], **options: Any
-) -> list[str]:
-    """Failures across the programs of a cell of several robots: `app.verify.cell.check_cell_programs`."""
-    from app.verify.cell import check_cell_programs as check  # it builds on this module
-
-    return check(scene_dict, programs, **options)
-
-
-def verify_file(path: str | Path, *, scene: str | Path | None = None) -> tuple[int, list[str]]:
-    """Verify a program file, against the real scene file `scene` if given; (exit code, lines) for the CLI.
-
-    A cell manifest (format sortcell.cell/1) is verified as a whole by `app.verify.cell.verify_cell_file`.
-
-    0: valid, no lines. 1: one line per failed check. 2: the program or the scene file is unreadable,
-    malformed or cannot be replayed; one line naming the file and the field.
-    """
-    try:
-        raw = read_json(path, ProgramError)
-        if isinstance(raw, dict) and raw.get("format") == CELL_FORMAT:
-            if scene is not None:
-                raise ProgramError(f"--scene: a cell manifest ({path}) carries its own scene; give no --scene")
-            from app.verify.cell import verify_cell_file  # it builds on this module
-
-            return verify_cell_file(path, raw)
-        validate_program(raw, source=str(path))
-        data = raw
-        reference = read_json(scene, SceneError) if scene is not None else None
-        lines = verify_program(data, source=str(path), reference=reference, reference_source=str(scene))
-    except SortCellError as exc:
-        return EXIT_MALFORMED, [" ".join(str(exc).split())]  # one line, even if a library's message had more
-    return (EXIT_INVALID if lines else EXIT_VALID), lines

@@ -1,0 +1,192 @@
+"""The verifier's own reading of a scene (sortcell.scene/1): the cell a program runs in, and how two differ.
+
+The cell is read straight from the scene file format (its JSON Schema, nothing more): the planner's
+scene model (app.world.scene, app.world.frames) is not used, so a bug there cannot hide itself by
+passing through the same code twice.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from app.errors import SortCellError
+from app.io.strict_json import schema_error
+from app.paths import SCHEMAS_DIR
+
+SCENE_SCHEMA = SCHEMAS_DIR / "scene.schema.json"  # the scene file format, sortcell.scene/1
+SCENE_TOL = 1e-9  # m, m/s, rad, points: the program's scene against the real scene file (--scene)
+
+
+def base_pose(base_xyz: Any, base_yaw: float) -> np.ndarray:
+    """(4, 4) pose of a robot base: at base_xyz (3,) m, turned by base_yaw rad about world z."""
+    c, s = math.cos(base_yaw), math.sin(base_yaw)
+    T = np.eye(4)
+    T[:2, :2] = [[c, -s], [s, c]]
+    T[:3, 3] = np.asarray(base_xyz, dtype=float)
+    return T
+
+
+@dataclass(frozen=True, kw_only=True)
+class Scene:
+    """The cell of a scene (sortcell.scene/1) as verify reads it: arrays in the world frame, m, s."""
+
+    model: str
+    base_xyz: np.ndarray  # (3,) m
+    base_yaw: float  # rad about world z
+    start: np.ndarray  # (3,) m: upstream end of the belt, top surface, centre line
+    direction: np.ndarray  # (3,) unit: direction of travel
+    lateral: np.ndarray  # (3,) unit: across the belt, to the left of the direction of travel
+    length: float  # m
+    width: float  # m
+    speed: float  # m/s
+    values: dict[str, float]  # material -> points
+    bins: dict[str, tuple[np.ndarray, np.ndarray]]  # material -> (centre (3,) m, size (3,) m)
+    ids: tuple[str, ...]
+    materials: tuple[str, ...]  # of each cube
+    p0: np.ndarray  # (N, 3) m: cube centres at t = 0
+    size: np.ndarray  # (N,) m: cube edge lengths
+
+    def index(self, cube_id: str) -> int | None:
+        return self.ids.index(cube_id) if cube_id in self.ids else None
+
+    def top(self, i: int, t: float) -> np.ndarray:
+        """(3,) m centre of cube i's top face at time t (s) while the belt carries it."""
+        return self.p0[i] + self.speed * t * self.direction + np.array([0.0, 0.0, self.size[i] / 2])
+
+    def leave_time(self, i: int) -> float:
+        """s: when cube i's centre passes the belt's end, where it is lost."""
+        return float((self.length - (self.p0[i] - self.start) @ self.direction) / self.speed)
+
+    def T_world_base(self) -> np.ndarray:
+        """(4, 4) pose of the robot base: at base_xyz, turned by base_yaw about world z."""
+        return base_pose(self.base_xyz, self.base_yaw)
+
+
+def read_scene(data: Any, source: str, error: type[SortCellError]) -> Scene:
+    """The cell a sortcell.scene/1 dict describes; `error` (naming `source` and the field) if it is no scene."""
+    problem = schema_error(SCENE_SCHEMA, data)
+    if problem:
+        raise error(f"{source}: {problem}")
+
+    def num(value: Any, field: str) -> np.ndarray:
+        """`value` (a number or list of them) as floats; `error` naming `field` when one is not a finite float."""
+        try:
+            a = np.asarray(value, dtype=float)
+        except (OverflowError, ValueError, TypeError):  # e.g. an integer of hundreds of digits
+            a = np.array(math.inf)
+        if not np.all(np.isfinite(a)):
+            raise error(f"{source}: {field}: must be finite numbers")
+        return a
+
+    rob, conv = data["robot"], data["conveyor"]
+    direction = num(conv["direction"], "conveyor.direction")
+    norm = float(np.linalg.norm(direction))
+    if not (1e-9 < norm < math.inf):
+        raise error(f"{source}: conveyor.direction: must be a non-zero finite vector")
+    direction = direction / norm
+    if abs(direction[2]) > 1e-6:
+        raise error(f"{source}: conveyor.direction: the belt must be horizontal (z component 0)")
+    values = {name: float(num(m["value"], f"materials.{name}.value")) for name, m in data["materials"].items()}
+    bins: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    for b, bd in enumerate(data["bins"]):
+        if bd["material"] not in values:
+            raise error(f"{source}: bins[{b}].material: unknown material {bd['material']!r}")
+        if bd["material"] in bins:
+            raise error(f"{source}: bins[{b}].material: a second bin for {bd['material']!r}")
+        bins[bd["material"]] = (
+            num(bd["center_xyz"], f"bins[{b}].center_xyz"),
+            num(bd["size_xyz"], f"bins[{b}].size_xyz"),
+        )
+    ids: list[str] = []
+    for k, cd in enumerate(data["cubes"]):
+        if cd["id"] in ids:
+            raise error(f"{source}: cubes[{k}].id: duplicate cube id {cd['id']!r}")
+        if cd["material"] not in bins:
+            raise error(f"{source}: cubes[{k}].material: {cd['material']!r} has no bin in the scene")
+        ids.append(cd["id"])
+    return Scene(
+        model=rob["model"],
+        base_xyz=num(rob["base_xyz"], "robot.base_xyz"),
+        base_yaw=float(num(rob["base_yaw"], "robot.base_yaw")),
+        start=num(conv["start_xyz"], "conveyor.start_xyz"),
+        direction=direction,
+        lateral=np.array([-direction[1], direction[0], 0.0]),  # z x direction
+        length=float(num(conv["length"], "conveyor.length")),
+        width=float(num(conv["width"], "conveyor.width")),
+        speed=float(num(conv["speed"], "conveyor.speed")),
+        values=values,
+        bins=bins,
+        ids=tuple(ids),
+        materials=tuple(cd["material"] for cd in data["cubes"]),
+        p0=np.array([num(cd["xyz"], f"cubes[{k}].xyz") for k, cd in enumerate(data["cubes"])]).reshape(-1, 3),
+        size=np.array([float(num(cd["size"], f"cubes[{k}].size")) for k, cd in enumerate(data["cubes"])]),
+    )
+
+
+def _num(x: Any) -> str:
+    if isinstance(x, np.ndarray):
+        return "[" + ", ".join(_num(v) for v in x) + "]"
+    return f"{x:.10g}"
+
+
+def scene_difference(scene: Scene, real: Scene, real_name: str) -> str | None:
+    """The first way a program's scene differs from the real scene `real_name`, as one line, or None."""
+
+    def differ(a: Any, b: Any) -> bool:
+        return bool(np.max(np.abs(np.asarray(a, dtype=float) - np.asarray(b, dtype=float))) > SCENE_TOL)
+
+    def line(field: str, mine: Any, theirs: Any) -> str:
+        return f"scene: {field}: {_num(mine)} in the program, {_num(theirs)} in {real_name}"
+
+    def missing(field: str, name: str, in_program: bool) -> str:
+        where = (
+            f"in the program but not in {real_name}" if in_program else f"in {real_name} but not in the program"
+        )
+        return f"scene: {field}: {name} is {where}"
+
+    pairs: list[tuple[str, Any, Any]] = [
+        ("robot.base_xyz", scene.base_xyz, real.base_xyz),
+        ("robot.base_yaw", scene.base_yaw, real.base_yaw),
+        ("conveyor.start_xyz", scene.start, real.start),
+        ("conveyor.direction", scene.direction, real.direction),
+        ("conveyor.length", scene.length, real.length),
+        ("conveyor.width", scene.width, real.width),
+        ("conveyor.speed", scene.speed, real.speed),
+    ]
+    for field, mine, theirs in pairs:
+        if differ(mine, theirs):
+            return line(field, mine, theirs)
+    for group, mine_keys, their_keys in (
+        ("materials", scene.values, real.values),
+        ("bins", scene.bins, real.bins),
+        ("cubes", scene.ids, real.ids),
+    ):
+        for name in mine_keys:
+            if name not in their_keys:
+                return missing(group, name, in_program=True)
+        for name in their_keys:
+            if name not in mine_keys:
+                return missing(group, name, in_program=False)
+    for name, value in scene.values.items():
+        if differ(value, real.values[name]):
+            return line(f"materials.{name}.value", value, real.values[name])
+    for name, (center, size) in scene.bins.items():
+        for key, mine, theirs in (
+            ("center_xyz", center, real.bins[name][0]),
+            ("size_xyz", size, real.bins[name][1]),
+        ):
+            if differ(mine, theirs):
+                return line(f"bins[{name}].{key}", mine, theirs)
+    for i, cid in enumerate(scene.ids):
+        r = real.ids.index(cid)
+        if scene.materials[i] != real.materials[r]:
+            mine, theirs = scene.materials[i], real.materials[r]
+            return f"scene: cubes[{cid}].material: {mine} in the program, {theirs} in {real_name}"
+        for key, mine, theirs in (("xyz", scene.p0[i], real.p0[r]), ("size", scene.size[i], real.size[r])):
+            if differ(mine, theirs):
+                return line(f"cubes[{cid}].{key}", mine, theirs)
+    return None

@@ -23,7 +23,8 @@ from app.paths import SCENES_DIR
 from app.planning import run_planner
 from app.planning.cell import LINE_OPTIONS, CellGAOptions, CellPlan, independent_plan, plan_cell, solve_cell_exact
 from app.planning.problem import Problem
-from app.world.scene import load_scene, random_scene_dict, scene_from_dict
+from app.world.random_scene import random_scene_dict
+from app.world.scene_file import load_scene, scene_from_dict
 
 SHIFTS = (0.45, 0.3)  # m: adjacent reaches, overlapping reaches
 

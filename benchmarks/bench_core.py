@@ -15,7 +15,7 @@ import numpy as np
 from app.paths import DEFAULT_SCENE
 from app.planning.problem import Problem
 from app.planning.schedule import simulate
-from app.world.scene import load_scene
+from app.world.scene_file import load_scene
 
 
 def _median_s(fn, repeat: int) -> float:

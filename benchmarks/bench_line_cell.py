@@ -24,13 +24,14 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from app.experiments.report import columns
+from app.io.tables import columns
 from app.line.engine import run_line
 from app.line.hindsight import hindsight_value
 from app.line.policy import POLICIES
 from app.paths import SCENES_DIR
 from app.planning import PlannerError
-from app.world.scene import Scene, scene_from_dict
+from app.world.scene import Scene
+from app.world.scene_file import scene_from_dict
 
 LINE2 = json.loads((SCENES_DIR / "line-2.json").read_text())
 GOALS = {"gain": 1.02, "p99_40": 50.0, "speed": 20.0}

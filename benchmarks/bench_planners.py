@@ -16,7 +16,8 @@ from tqdm import tqdm
 from app.experiments.compare import run_comparison, summarise
 from app.experiments.report import summary_table
 from app.planning import PLANNER_NAMES
-from app.world.scene import random_scene_dict, scene_from_dict
+from app.world.random_scene import random_scene_dict
+from app.world.scene_file import scene_from_dict
 
 PAPER = {"ga-paper": 10.6, "sequential": 8.0}  # the paper's own GA and its sequential baseline
 

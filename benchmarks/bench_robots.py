@@ -30,8 +30,10 @@ from app.experiments.catalog import DENSE_CUBES, DENSE_SPACING, robot_figures
 from app.planning import DEFAULT_PLANNER, run_planner
 from app.planning.problem import Problem, ProblemSettings
 from app.world.motion import MOTIONS
+from app.world.random_scene import cell_for, random_scene_dict
 from app.world.robot import available_robots, load_robot
-from app.world.scene import Scene, cell_for, load_scene, random_scene_dict, scene_from_dict
+from app.world.scene import Scene
+from app.world.scene_file import load_scene, scene_from_dict
 
 RANDOM_CUBES = 20
 PRECOMPUTE_TARGET_S = 0.5  # the bound per scene

@@ -20,8 +20,8 @@ import resource
 import statistics
 import time
 
-from app.experiments.report import columns
 from app.experiments.sweep import SweepOptions, run_sweep, spec_from_dict
+from app.io.tables import columns
 from app.paths import DATA_ROOT
 
 

@@ -8,7 +8,7 @@ import sys
 import pytest
 
 from app.paths import DEFAULT_SCENE
-from tests.sortcell_cli import sortcell
+from tests.support.cli import sortcell
 
 
 def test_simulate_prints_the_schedule_of_the_paper_scene(tmp_path):

@@ -5,7 +5,7 @@ import json
 import pytest
 
 from app.paths import SCENES_DIR
-from tests.sortcell_cli import sortcell
+from tests.support.cli import sortcell
 
 LINE2 = str(SCENES_DIR / "line-2.json")
 

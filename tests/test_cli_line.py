@@ -3,21 +3,20 @@
 import copy
 import json
 
-import jsonschema
 import pytest
 
 from app.cli.main import main
-from app.paths import SCENES_DIR, SCHEMAS_DIR
-from app.verify.program import verify_file
+from app.paths import SCENES_DIR
+from app.verify import verify_file
+from tests.support.schemas import validation_errors
 
 LINE_SCENE = str(SCENES_DIR / "line.json")
 PAPER_SCENE = str(SCENES_DIR / "paper.json")
-SCHEMA = json.loads((SCHEMAS_DIR / "line-report.schema.json").read_text())
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 
 def _validate(report):
-    errors = list(jsonschema.Draft202012Validator(SCHEMA).iter_errors(report))
+    errors = validation_errors(report, "line-report")
     assert errors == [], [e.message for e in errors[:3]]
 
 

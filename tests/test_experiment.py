@@ -6,8 +6,10 @@ import statistics
 
 import pytest
 
-from app.experiments.compare import run_comparison, summarise, t95
-from app.world.scene import random_scene_dict, scene_from_dict
+from app.experiments.compare import run_comparison, summarise
+from app.io.stats import t95
+from app.world.random_scene import random_scene_dict
+from app.world.scene_file import scene_from_dict
 
 
 @pytest.mark.parametrize("df, quantile", [(1, 12.706), (2, 4.303), (4, 2.776), (30, 2.042), (100, 1.984)])

@@ -13,8 +13,9 @@ import pytest
 
 from app.io.files import OutputPathError, check_output_path, current_umask, write_atomic, write_json_atomic
 from app.planning.schedule import simulate
-from app.programs.format import ProgramError, compile_program, write_trajectory_csv
-from tests.conftest import paper_problem
+from app.programs.compile import compile_program
+from app.programs.format import ProgramError, write_trajectory_csv
+from tests.support.problems import paper_problem
 
 PLANNER = {"name": "sequential", "seed": None, "params": {}, "plan_time_s": 0.0}
 

@@ -35,12 +35,13 @@ from app.errors import RobotError, SceneError
 from app.io.strict_json import read_json, schema_error
 from app.paths import DEFAULT_SCENE, ROBOTS_DIR
 from app.planning.schedule import simulate
+from app.programs.compile import compile_program
 from app.programs.format import SCHEMA_PATH as PROGRAM_SCHEMA
-from app.programs.format import ProgramError, compile_program, load_program, write_program_json
+from app.programs.format import ProgramError, load_program, write_program_json
 from app.world.robot import load_robot
-from app.world.scene import SCHEMA_PATH as SCENE_SCHEMA
-from app.world.scene import load_scene
-from tests.conftest import paper_problem
+from app.world.scene_file import SCHEMA_PATH as SCENE_SCHEMA
+from app.world.scene_file import load_scene
+from tests.support.problems import paper_problem
 
 PAPER = json.loads(DEFAULT_SCENE.read_text())
 ROBOT_SPECS = {name: json.loads((ROBOTS_DIR / name / "robot.json").read_text()) for name in ("arm4", "scara4")}

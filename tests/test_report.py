@@ -16,7 +16,8 @@ from app.experiments.report import (
     refusal_note,
     summary_table,
 )
-from app.world.scene import random_scene_dict, scene_from_dict
+from app.world.random_scene import random_scene_dict
+from app.world.scene_file import scene_from_dict
 
 PLANNERS = ["sequential", "greedy"]
 

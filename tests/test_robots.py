@@ -20,12 +20,12 @@ from app.planning.schedule import simulate
 from app.programs.compile import compile_program
 from app.verify.program import verify_program
 from app.world.grid import grid_dt_for
-from app.world.robot import available_robots, load_robot
 from app.world.random_scene import cell_for, random_scene_dict
+from app.world.robot import available_robots, load_robot
 from app.world.scene_file import load_scene, scene_from_dict
-from tests.conftest import ROBOTS, paper_problem
 from tests.golden.regenerate import GOLDENS, PLANNER, arrival_order, golden_view, paper_program_dict
-from tests.independent import assert_close_to_golden
+from tests.support.independent import assert_close_to_golden
+from tests.support.problems import ROBOTS, paper_problem
 
 
 def sortcell(*args, cwd=None):

@@ -6,19 +6,19 @@ import math
 import os
 import socket
 
-import jsonschema
 import pytest
 
 import app.experiments.sweep as sweep_mod
+import app.experiments.sweep.engines as sweep_engines  # where the engines look up run_row
 from app.cli.main import main
 from app.experiments.sweep import SweepOptions, SweepSpec, check_rows, run_sweep, spec_from_dict, write_csv
 from app.line.engine import run_line
 from app.line.report import line_report
-from app.paths import DATA_ROOT, SCENES_DIR, SCHEMAS_DIR
-from app.world.scene import scene_from_dict
+from app.paths import DATA_ROOT, SCENES_DIR
+from app.world.scene_file import scene_from_dict
+from tests.support.schemas import validation_errors
 
 LINE = json.loads((SCENES_DIR / "line.json").read_text())
-RESULTS_SCHEMA = json.loads((SCHEMAS_DIR / "sweep-results.schema.json").read_text())
 SPEC = {
     "format": "sortcell.sweep/1",
     "scene": "scenes/line.json",
@@ -67,7 +67,7 @@ def test_rows_come_in_grid_order_then_seed_and_the_results_validate(local):
         (0.05, 0.5, 1), (0.05, 0.5, 2), (0.05, 1.0, 1), (0.05, 1.0, 2),
     ]  # fmt: skip
     assert all("kpi" in r and r["kpi"]["fed"] == 6 for r in local["rows"])
-    assert list(jsonschema.Draft202012Validator(RESULTS_SCHEMA).iter_errors(local)) == []
+    assert validation_errors(local, "sweep-results") == []
     assert local["format"] == "sortcell.sweep-results/1" and local["spec"] == SPEC
 
 
@@ -134,7 +134,7 @@ def test_resume_keeps_finished_rows_and_runs_only_the_missing_and_failed_ones(lo
         ran.append((task["params"]["conveyor.speed"], task["params"]["feed.rate_per_s"], task["seed"]))
         return real(task)
 
-    monkeypatch.setattr(sweep_mod, "run_row", counted)
+    monkeypatch.setattr(sweep_engines, "run_row", counted)
     outcome = run_sweep(_spec(), SweepOptions(workers=1), json_path=path)
     assert sorted(ran) == [(0.03, 1.0, 2), (0.05, 0.5, 2)]  # rows 3 and 5 of the full sweep
     assert (outcome.kept, outcome.ran) == (6, 2)
@@ -163,7 +163,7 @@ def test_ctrl_c_leaves_the_rows_done_in_the_file_and_names_the_rest(local, tmp_p
             raise KeyboardInterrupt
         return copy.deepcopy(row)
 
-    monkeypatch.setattr(sweep_mod, "run_row", interrupted)
+    monkeypatch.setattr(sweep_engines, "run_row", interrupted)
     path = tmp_path / "results.json"
     code = main(["sweep", "--spec", _write(tmp_path, SPEC), "--json", str(path), "--workers", "1"])
     err = capsys.readouterr().err
@@ -218,7 +218,7 @@ def test_robots_as_an_axis_runs_the_first_n_robots_or_the_ids_given():
     ],
 )
 def test_a_bad_spec_is_refused_in_one_line_before_any_row_runs(tmp_path, capsys, monkeypatch, change, words):
-    monkeypatch.setattr(sweep_mod, "run_row", lambda task: pytest.fail("a row ran"))
+    monkeypatch.setattr(sweep_engines, "run_row", lambda task: pytest.fail("a row ran"))
     out = tmp_path / "r.json"
     code = main(["sweep", "--spec", _write(tmp_path, SPEC | change), "--json", str(out)])
     err = capsys.readouterr().err

@@ -168,7 +168,8 @@ def dense_belt(robot: Robot, *, seed: int = DENSE_SEED) -> tuple[dict[str, list[
     """
     from app.planning import DEFAULT_PLANNER, run_planner
     from app.planning.problem import Problem, ProblemSettings
-    from app.world.scene import random_scene_dict, scene_from_dict
+    from app.world.random_scene import random_scene_dict
+    from app.world.scene_file import scene_from_dict
 
     data = random_scene_dict(seed=seed, n_cubes=DENSE_CUBES, robot=robot.model, spacing=DENSE_SPACING)
     scene = scene_from_dict(data, source=data["name"])

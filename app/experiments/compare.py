@@ -12,20 +12,12 @@ import statistics
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
-from scipy import stats
-
+from app.io.stats import ci95
 from app.planning import PLANNER_NAMES, PlannerError, PlanResult, run_planner
 from app.planning.problem import Problem, ProblemSettings
 from app.world.scene import Scene
 
 YARDSTICK = "exact"
-
-
-def t95(df: int) -> float:
-    """Two-sided 95 % quantile of Student's t with `df` (>= 1) degrees of freedom."""
-    if df < 1:
-        raise ValueError(f"degrees of freedom must be >= 1, got {df}")
-    return float(stats.t.ppf(0.975, df))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -96,12 +88,13 @@ def summarise(results: Sequence[SceneResult], planners: Sequence[str]) -> list[P
         pairs = [(r.results[p].value, r.optimum) for r in answered if r.optimum is not None]
         ratios = [v / o if o > 0 else 1.0 for v, o in pairs]
         n = len(values)
+        half_width = ci95(values)
         rows.append(
             PlannerSummary(
                 planner=p,
                 n=n,
                 mean=statistics.fmean(values) if n else math.nan,
-                ci95=t95(n - 1) * statistics.stdev(values) / math.sqrt(n) if n > 1 else math.nan,
+                ci95=math.nan if half_width is None else half_width,
                 n_ratio=len(pairs),
                 mean_ratio=statistics.fmean(ratios) if ratios else math.nan,
                 share_optimal=sum(v >= o - 1e-9 for v, o in pairs) / len(pairs) if pairs else math.nan,

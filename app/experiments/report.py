@@ -1,36 +1,19 @@
 """Reports for the terminal and for files: schedules, plans, comparison tables, the Fig. 2 plot, JSON.
 
-Tables size every column to its longest cell (ids and material names are scene data of any length) and
-are plain text, so they line up in a terminal, a pipe or a log file alike.
+Tables are app.io.tables' aligned columns: every column as wide as its longest cell (ids and material
+names are scene data of any length), plain text that lines up in a terminal, a pipe or a log file alike.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 
+from app.io.tables import columns
 from app.planning.schedule import Simulation
 
 
 def _fmt(x: float) -> str:
     return f"{x:g}" if float(x).is_integer() else f"{x:.2f}"
-
-
-def columns(header: Sequence[str], rows: Sequence[Sequence[str]], align: str, *, gap: int = 2) -> list[str]:
-    """Lines of a table: column k is as wide as its widest cell, left (`l`) or right (`r`) aligned.
-
-    The last column is not padded on the right, so free text (a skip reason) can end a row.
-    """
-    if len(align) != len(header) or any(len(r) != len(header) for r in rows):
-        raise ValueError("every row needs one cell per column, and one alignment per column")
-    widths = [max(len(str(c)) for c in col) for col in zip(header, *rows, strict=True)]
-    sep = " " * gap
-
-    def line(cells: Sequence[str]) -> str:
-        out = [f"{c:<{w}}" if a == "l" else f"{c:>{w}}" for c, w, a in zip(cells, widths, align, strict=True)]
-        return sep.join(out).rstrip()
-
-    return [line(header), *(line(r) for r in rows)]
 
 
 def schedule_table(sim: Simulation, order: list[str] | None = None) -> str:

@@ -51,7 +51,8 @@ from app.ui.session import (
 from app.ui.widgets import number_text, set_value
 from app.world.motion import MOTIONS
 from app.world.robot import available_robots
-from app.world.scene import Scene, load_scene
+from app.world.scene import Scene
+from app.world.scene_file import load_scene
 
 log = logging.getLogger(__name__)
 

@@ -28,7 +28,8 @@ from app.programs.format import Program
 from app.ui.controls import NO_COMPARISON, LineSettings
 from app.ui.playback import Playback
 from app.world.robot import load_robot
-from app.world.scene import Scene, load_scene, scene_from_dict
+from app.world.scene import Scene
+from app.world.scene_file import load_scene, scene_from_dict
 
 StatusCallback = Callable[[str, float], None]
 

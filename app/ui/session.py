@@ -26,13 +26,16 @@ from app.errors import SceneError, SortCellError
 from app.planning import PLANNER_NAMES, PlannerError, PlanResult, run_planner
 from app.planning.problem import Problem
 from app.planning.schedule import Simulation, simulate
-from app.programs.format import Program, compile_program, write_program_json, write_trajectory_csv
+from app.programs.compile import compile_program
+from app.programs.format import Program, write_program_json, write_trajectory_csv
 from app.ui.controls import BATCH, LINE, RANDOM_SCENE, LineSettings, PlanSettings, SceneSettings
 from app.ui.line_work import LineCell, LineOutcome, load_line_cell, run_line_outcome
 from app.ui.playback import Playback
 from app.ui.scoreboard import CompareRow, compare_rows
+from app.world.random_scene import cell_for, random_scene_dict
 from app.world.robot import available_robots
-from app.world.scene import Scene, cell_for, load_scene, random_scene_dict, scene_from_dict
+from app.world.scene import Scene
+from app.world.scene_file import load_scene, scene_from_dict
 
 log = logging.getLogger(__name__)
 

@@ -7,7 +7,6 @@ import math
 import subprocess
 import sys
 
-import jsonschema
 import pytest
 
 from app.paths import DATA_ROOT
@@ -15,9 +14,10 @@ from app.planning.problem import Problem
 from app.planning.schedule import simulate
 from app.programs.compile import compile_program
 from app.programs.format import ProgramError
-from app.verify import EXIT_INVALID, EXIT_MALFORMED, EXIT_VALID, verify_file, verify_program
-from app.verify.cell import CELL_SCHEMA, CellError, check_cell_programs, projection
+from app.verify import EXIT_INVALID, EXIT_MALFORMED, EXIT_VALID, UsageError, verify_file, verify_program
+from app.verify.cell import CellError, check_cell_programs, projection
 from app.world.scene_file import scene_from_dict
+from tests.support.schemas import validator_for
 
 GAP_M = 1.0  # r2 stands 1 m downstream of r1: their reaches (about 0.43 m each) never meet
 PLANNER = {"name": "hand", "seed": 0, "params": {}, "plan_time_s": 0.0}
@@ -150,7 +150,7 @@ def test_each_program_lists_the_other_robots_grips_as_taken_elsewhere():
 
 def test_the_manifest_follows_its_schema_and_round_trips(tmp_path):
     manifest = manifest_of(cell_programs())
-    validator = jsonschema.Draft202012Validator(json.loads(CELL_SCHEMA.read_text()))
+    validator = validator_for("cell")
     assert list(validator.iter_errors(manifest)) == []
     path = write_run(tmp_path, manifest=manifest)
     assert json.loads(path.read_text()) == manifest
@@ -472,10 +472,12 @@ def test_the_cell_checks_import_nothing_of_the_planner_nor_its_model_of_the_worl
 
 def test_a_cell_manifest_takes_no_scene_file(tmp_path):
     path = write_run(tmp_path)
-    code, lines = verify_file(path, scene=DATA_ROOT / "scenes" / "line-2.json")
-    assert code == EXIT_MALFORMED and lines == [
+    with pytest.raises(UsageError) as caught:
+        verify_file(path, scene=DATA_ROOT / "scenes" / "line-2.json")
+    assert str(caught.value) == f"scene: a cell manifest ({path}) carries its own scene; give no scene"
+    assert caught.value.worded({"scene": "--scene"}) == (
         f"--scene: a cell manifest ({path}) carries its own scene; give no --scene"
-    ]
+    )
 
 
 @pytest.mark.parametrize("carried, expected", [(False, []), (True, ["3.0 mm", "carried cube big (120 mm) of r1"])])

@@ -6,18 +6,8 @@ import argparse
 import sys
 
 from app.cli.common import check_outputs, check_robot, csv_list, one_robot, seed
-from app.errors import SortCellError
 
 # The sweep's options by their library keywords, as this command line's flags name them.
-SWEEP_FLAGS = {
-    "engine": "--engine",
-    "workers": "--workers",
-    "address": "--address",
-    "max_rows": "--max-rows",
-    "json_path": "--json",
-    "kpi": "--plot-kpi",
-    "axis": "--plot-axis",
-}
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
@@ -78,15 +68,6 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     """A sweep of line designs (app.experiments.sweep): every combination of the spec's grid and seed."""
-    from app.experiments.sweep import SweepError
-
-    try:
-        return _sweep(args)
-    except SweepError as exc:  # the library names its options by keyword; the user typed flags
-        raise SortCellError(exc.worded(SWEEP_FLAGS)) from None
-
-
-def _sweep(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from app.experiments import sweep

@@ -12,7 +12,7 @@ import sys
 from pathlib import Path
 
 from app.cli.common import check_outputs, csv_list, seed
-from app.errors import SceneError, SortCellError
+from app.errors import SortCellError
 from app.paths import SCENES_DIR
 
 LINE_SCENE = SCENES_DIR / "line.json"
@@ -21,7 +21,7 @@ LINE_MAX_BUDGET_MS = 60_000.0  # a replan budget past a minute is a typo, not a 
 
 def check_run_flags(args: argparse.Namespace) -> None:
     """Refuse, in the flags' words and before any file is read, what the line cannot be asked."""
-    from app.line.engine import MAX_COUNT, MAX_DURATION_S, SEED_MODULUS
+    from app.line.engine import check_run_limits
 
     several_out = args.compare_policies or args.compare_robots
     outputs = {"--json": args.json, "--plot": args.plot, "-o": args.output}
@@ -35,19 +35,12 @@ def check_run_flags(args: argparse.Namespace) -> None:
             )
     if args.compare_policies and args.compare_robots:
         raise SortCellError("--compare-policies and --compare-robots: ask one question at a time")
-    if args.duration is not None and not 0 < args.duration <= MAX_DURATION_S:
-        raise SortCellError(
-            f"--duration: must be more than 0 and at most {MAX_DURATION_S:,.0f} s, got {args.duration:g}"
-        )
-    if args.count is not None and not 1 <= args.count <= MAX_COUNT:
-        raise SortCellError(f"--count: must be from 1 to {MAX_COUNT:,} cubes, got {args.count}")
+    check_run_limits(duration_s=args.duration, count=args.count, seed=args.seed)
     if not 0 < args.replan_budget_ms <= LINE_MAX_BUDGET_MS:
         raise SortCellError(
             f"--replan-budget-ms: must be more than 0 and at most {LINE_MAX_BUDGET_MS:,.0f} ms, "
             f"got {args.replan_budget_ms:g}"
         )
-    if args.seed is not None and args.seed >= SEED_MODULUS:
-        raise SortCellError(f"--seed: must be at most 2^63 - 1, got {args.seed}")
 
 
 def cmd_line(args: argparse.Namespace) -> int:
@@ -57,13 +50,7 @@ def cmd_line(args: argparse.Namespace) -> int:
     check_run_flags(args)
     scene = load_scene(args.scene)
     if args.robots is not None:
-        try:
-            scene = scene.with_robots(csv_list(args.robots))
-        except SceneError as exc:  # the library names its argument, robots; the user typed --robots
-            text = str(exc)
-            if not text.startswith("robots: "):
-                raise
-            raise SortCellError(f"--robots: {text.removeprefix('robots: ')}") from None
+        scene = scene.with_robots(csv_list(args.robots))
     several = len(scene.robots) > 1
     if args.output is not None:
         from app.io.files import check_output_folder, check_output_path

@@ -20,6 +20,22 @@ from app.cli import batch, experiments, line, serve
 from app.errors import SortCellError
 
 EXIT_BAD_INPUT = 2
+# The library names a bad argument by its keyword (app.errors.Argument); the user typed it as this flag.
+FLAG_OF = {
+    "duration": "--duration",
+    "count": "--count",
+    "seed": "--seed",
+    "n_cubes": "--cubes",
+    "robots": "--robots",
+    "scene": "--scene",
+    "engine": "--engine",
+    "workers": "--workers",
+    "address": "--address",
+    "max_rows": "--max-rows",
+    "json_path": "--json",
+    "kpi": "--plot-kpi",
+    "axis": "--plot-axis",
+}
 
 DESCRIPTION = """\
 Plan which cubes a robot beside a moving conveyor should pick, and in what order, to sort the most
@@ -106,7 +122,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return int(args.func(args))
     except SortCellError as exc:
-        print(f"sortcell: error: {exc}", file=sys.stderr)
+        print(f"sortcell: error: {exc.worded(FLAG_OF)}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except (FileNotFoundError, PermissionError, IsADirectoryError) as exc:
         print(f"sortcell: error: {exc}", file=sys.stderr)

@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from app.errors import SceneError
+from app.errors import Argument, SceneError
 from app.line.interlock import (
     Hold,
     Zone,
@@ -198,18 +198,30 @@ def _check_run(
         raise PlannerError(f"unknown policy {policy!r} (known: {', '.join(POLICIES)})")
     if not several:
         policy = "independent"  # one robot: every policy is its planner on every cube
-    if duration_s is not None and not (0 < float(duration_s) <= MAX_DURATION_S):
-        raise SceneError(f"duration must be more than 0 and at most {MAX_DURATION_S:,.0f} s, got {duration_s!r}")
-    if count is not None and (
-        isinstance(count, bool) or not isinstance(count, int) or not 1 <= count <= MAX_COUNT
-    ):
-        raise SceneError(f"count must be a whole number from 1 to {MAX_COUNT:,}, got {count!r}")
+    check_run_limits(duration_s=duration_s, count=count)
     if scene.feed is not None and duration_s is None and count is None:
         raise SceneError("a line run needs a duration or a count (the feed never ends by itself)")
     run_seed = int(seed if seed is not None else (scene.feed.seed if scene.feed is not None else 0))
-    if not 0 <= run_seed < SEED_MODULUS:
-        raise SceneError(f"seed must be a whole number from 0 to 2^63 - 1, got {run_seed}")
+    check_run_limits(seed=run_seed)
     return policy, run_seed
+
+
+def check_run_limits(
+    *, duration_s: float | None = None, count: int | None = None, seed: int | None = None
+) -> None:
+    """Refuse a feed duration, cube count or stream seed that no line run takes; needs no scene, so a front
+    end can ask before it reads any file."""
+    if duration_s is not None and not (0 < float(duration_s) <= MAX_DURATION_S):
+        raise SceneError(
+            Argument("duration"), f": must be more than 0 and at most {MAX_DURATION_S:,.0f} s, got {duration_s:g}"
+        )
+    whole = isinstance(count, int) and not isinstance(count, bool)
+    if count is not None and not (whole and 1 <= count <= MAX_COUNT):
+        raise SceneError(Argument("count"), f": must be from 1 to {MAX_COUNT:,} cubes, got {count!r}")
+    if seed is not None and seed < 0:
+        raise SceneError(Argument("seed"), f": must be 0 or more, got {seed}")
+    if seed is not None and seed >= SEED_MODULUS:
+        raise SceneError(Argument("seed"), f": must be at most 2^63 - 1, got {seed}")
 
 
 class _Line:

@@ -19,6 +19,7 @@ if TYPE_CHECKING:
     from app.verify.files import EXIT_INVALID as EXIT_INVALID
     from app.verify.files import EXIT_MALFORMED as EXIT_MALFORMED
     from app.verify.files import EXIT_VALID as EXIT_VALID
+    from app.verify.files import UsageError as UsageError
     from app.verify.files import verify_cell_file as verify_cell_file
     from app.verify.files import verify_file as verify_file
     from app.verify.program import verify_program as verify_program
@@ -36,6 +37,7 @@ _HOME = {
     "EXIT_INVALID": "app.verify.files",
     "EXIT_MALFORMED": "app.verify.files",
     "EXIT_VALID": "app.verify.files",
+    "UsageError": "app.verify.files",
     "verify_cell_file": "app.verify.files",
     "verify_file": "app.verify.files",
     "verify_program": "app.verify.program",

@@ -9,7 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from app.errors import SceneError, SortCellError
+from app.errors import Argument, SceneError, SortCellError
 from app.io.strict_json import read_json
 from app.programs.format import ProgramError, validate_program
 from app.verify.cell import CellError, check_manifest, is_cell_manifest
@@ -39,20 +39,30 @@ def verify_cell_file(path: str | Path, manifest: Any = None) -> tuple[int, list[
     return (EXIT_INVALID if lines else EXIT_VALID), lines
 
 
+class UsageError(SortCellError):
+    """The verifier was asked something it does not do (raised, not returned: the caller's words name it)."""
+
+
 def verify_file(path: str | Path, *, scene: str | Path | None = None) -> tuple[int, list[str]]:
     """Verify a program file, against the real scene file `scene` if given; (exit code, lines) for the CLI.
 
     A cell manifest (format sortcell.cell/1) is verified as a whole by `verify_cell_file`.
 
     0: valid, no lines. 1: one line per failed check. 2: the program or the scene file is unreadable,
-    malformed or cannot be replayed; one line naming the file and the field.
+    malformed or cannot be replayed; one line naming the file and the field. A scene file given with a
+    cell manifest raises UsageError.
     """
     try:
         raw = read_json(path, ProgramError)
-        if is_cell_manifest(raw):
-            if scene is not None:
-                raise ProgramError(f"--scene: a cell manifest ({path}) carries its own scene; give no --scene")
-            return verify_cell_file(path, raw)
+    except SortCellError as exc:
+        return EXIT_MALFORMED, _one_line(exc)
+    if is_cell_manifest(raw):
+        if scene is not None:
+            raise UsageError(
+                Argument("scene"), f": a cell manifest ({path}) carries its own scene; give no ", Argument("scene")
+            )
+        return verify_cell_file(path, raw)
+    try:
         validate_program(raw, source=str(path))
         reference = read_json(scene, SceneError) if scene is not None else None
         lines = verify_program(raw, source=str(path), reference=reference, reference_source=str(scene))

@@ -6,8 +6,8 @@ collision geometry (its <visual> primitives when a link has no <collision>: our 
 only), posed by a vectorised FK of the URDF's kinematic tree, with coal computing the distance of every
 shape pair that matters. Nothing here hand-codes a distance between primitives; numpy only bounds each
 pair from below by bounding spheres, so coal is asked about the few pairs per sample that can be the
-nearest. Like app.verify.program it imports nothing of the planner's world model (no placo, app.world.robot,
-app.world.scene, app.world.kinematics, app.planning.problem, app.planning): verify proves the planner kept robots apart.
+nearest. The line checks its own layouts and runs with it; the verifier has its own distance check
+(app.verify.distance), so "line -o refuses, and verify checks again" is two independent checks.
 
 A cube a robot carries (a Payload: from its grip to its release, rigid on the tool) is measured as part
 of that robot's body.

@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from app.errors import SceneError
+from app.errors import Argument, SceneError
 from app.paths import DEFAULT_SCENE, SCENES_DIR
 from app.world.scene import Scene
 from app.world.scene_file import load_scene, scene_from_dict
@@ -53,11 +53,11 @@ def random_scene_dict(
     `robot` replaces the template's robot (a user's folder keeps the paper's cell). Same seed, same scene.
     """
     if seed < 0:
-        raise SceneError(f"--seed must be 0 or more, got {seed}")
+        raise SceneError(Argument("seed"), f" must be 0 or more, got {seed}")
     if n_cubes < 1:
-        raise SceneError(f"--cubes must be at least 1, got {n_cubes}")
+        raise SceneError(Argument("n_cubes"), f" must be at least 1, got {n_cubes}")
     if n_cubes > 200:
-        raise SceneError(f"--cubes must be at most 200, got {n_cubes}")
+        raise SceneError(Argument("n_cubes"), f" must be at most 200, got {n_cubes}")
     template = template if template is not None else load_scene(cell_for(robot))
     if spacing is None:
         spacing = ROBOT_CELLS.get(template.robot.model, ("", CUBE_SPACING))[1]
@@ -77,7 +77,7 @@ def random_scene_dict(
     while len(placed) < n_cubes:
         tries += 1
         if tries > 200_000:
-            raise SceneError(f"--cubes {n_cubes}: cannot place that many cubes without overlap")
+            raise SceneError(Argument("n_cubes", n_cubes), ": cannot place that many cubes without overlap")
         a = rng.uniform(extra + stretch_end - stretch, extra + stretch_end)
         c = rng.uniform(-half, half)
         if all((a - a2) ** 2 + (c - c2) ** 2 >= (MIN_GAP * size) ** 2 for a2, c2 in placed):

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from app.errors import SceneError
+from app.errors import Argument, SceneError
 
 FEED_QUANTUM = 1e-3  # m: a feed's lateral offsets and sizes are whole millimetres (equal paths reuse IK)
 ON_BELT_TOL = 1e-3  # m: how far a cube's centre may sit off the belt's top surface or edges
@@ -175,10 +175,11 @@ class Scene:
         unknown = [rid for rid in robot_ids if rid not in self.robot_ids]
         if unknown:
             raise SceneError(
-                f"robots: no robot {unknown[0]!r} in {self.source} (robots: {', '.join(self.robot_ids)})"
+                Argument("robots"),
+                f": no robot {unknown[0]!r} in {self.source} (robots: {', '.join(self.robot_ids)})",
             )
         if not robot_ids:
-            raise SceneError("robots: name at least one robot")
+            raise SceneError(Argument("robots"), ": name at least one robot")
         if len(self.robots) == 1:
             return self
         data = copy.deepcopy(self.data)

@@ -39,7 +39,6 @@ from app.experiments.sweep.spec import ROBOTS_KEY as ROBOTS_KEY
 from app.experiments.sweep.spec import RUN_KEYS as RUN_KEYS
 from app.experiments.sweep.spec import SPEC_FORMAT as SPEC_FORMAT
 from app.experiments.sweep.spec import SPEC_SCHEMA as SPEC_SCHEMA
-from app.experiments.sweep.spec import Option as Option
 from app.experiments.sweep.spec import SweepError as SweepError
 from app.experiments.sweep.spec import SweepSpec as SweepSpec
 from app.experiments.sweep.spec import check_rows as check_rows

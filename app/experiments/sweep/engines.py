@@ -13,8 +13,9 @@ from collections.abc import Generator, Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from app.errors import Argument
 from app.experiments.sweep.rows import run_row
-from app.experiments.sweep.spec import MAX_ROWS, Option, SweepError
+from app.experiments.sweep.spec import MAX_ROWS, SweepError
 
 ENGINES = ("local", "ray")
 RAY_INSTALL = "pip install -e '.[ray]'"
@@ -32,13 +33,15 @@ class SweepOptions:
 
     def __post_init__(self) -> None:
         if self.engine not in ENGINES:
-            raise SweepError(Option("engine"), f": must be one of {', '.join(ENGINES)}, got {self.engine!r}")
+            raise SweepError(Argument("engine"), f": must be one of {', '.join(ENGINES)}, got {self.engine!r}")
         if self.workers is not None and not 1 <= self.workers <= 1024:
-            raise SweepError(Option("workers"), f": must be from 1 to 1024, got {self.workers}")
+            raise SweepError(Argument("workers"), f": must be from 1 to 1024, got {self.workers}")
         if self.max_rows < 1:
-            raise SweepError(Option("max_rows"), f": must be at least 1, got {self.max_rows}")
+            raise SweepError(Argument("max_rows"), f": must be at least 1, got {self.max_rows}")
         if self.address is not None and self.engine != "ray":
-            raise SweepError(Option("address"), ": joins a Ray cluster; give it with ", Option("engine", "ray"))
+            raise SweepError(
+                Argument("address"), ": joins a Ray cluster; give it with ", Argument("engine", "ray")
+            )
 
 
 def require_ray() -> Any:
@@ -47,7 +50,7 @@ def require_ray() -> Any:
         import ray
     except ImportError:
         raise SweepError(
-            Option("engine", "ray"), f": Ray is not installed; install it with {RAY_INSTALL}"
+            Argument("engine", "ray"), f": Ray is not installed; install it with {RAY_INSTALL}"
         ) from None
     return ray
 
@@ -76,11 +79,11 @@ def check_ray_address(address: str, timeout_s: float = RAY_CONNECT_TIMEOUT_S) ->
             pass
     except TimeoutError:
         raise SweepError(
-            Option("address", address), f": no answer from {host}:{port} within {timeout_s:g} s"
+            Argument("address", address), f": no answer from {host}:{port} within {timeout_s:g} s"
         ) from None
     except OSError as exc:
         reason = exc.strerror or type(exc).__name__
-        raise SweepError(Option("address", address), f": nothing answers at {host}:{port} ({reason})") from None
+        raise SweepError(Argument("address", address), f": nothing answers at {host}:{port} ({reason})") from None
 
 
 def run_tasks(
@@ -143,9 +146,9 @@ def _run_ray(
             )
     except (ConnectionError, RuntimeError, ValueError) as exc:  # no cluster there, or Ray could not start
         what = (
-            (Option("address", options.address), ": cannot join Ray")
+            (Argument("address", options.address), ": cannot join Ray")
             if options.address
-            else (Option("engine", "ray"), ": cannot start Ray")
+            else (Argument("engine", "ray"), ": cannot start Ray")
         )
         reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise SweepError(*what, f": {reason}") from None

@@ -9,8 +9,9 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import IO, Any
 
+from app.errors import Argument
 from app.experiments.sweep.rows import row_key
-from app.experiments.sweep.spec import Option, SweepError, SweepSpec, combinations, is_number
+from app.experiments.sweep.spec import SweepError, SweepSpec, combinations, is_number
 from app.paths import SCHEMAS_DIR
 
 RESULTS_FORMAT = "sortcell.sweep-results/1"
@@ -81,11 +82,11 @@ def load_kept_rows(path: str | Path, spec: SweepSpec) -> dict[str, dict[str, Any
     problem = results_schema_error(old)
     if problem:
         raise SweepError(
-            Option("json_path", path), f": not sweep results to resume ({problem}); give another file"
+            Argument("json_path", path), f": not sweep results to resume ({problem}); give another file"
         )
     if old["spec"] != spec.data:
         raise SweepError(
-            Option("json_path", path), ": holds the results of another spec; give another file or delete it"
+            Argument("json_path", path), ": holds the results of another spec; give another file or delete it"
         )
     return {row_key(r["params"], r["seed"]): r for r in old["rows"] if "kpi" in r}
 
@@ -173,10 +174,10 @@ def check_plot(spec: SweepSpec, kpi: str, axis: str) -> None:
 
     known = [k for k, v in line_kpi([]).items() if not isinstance(v, dict)]
     if kpi not in known:
-        raise SweepError(Option("kpi"), f": unknown KPI {kpi!r} (known: {', '.join(known)})")
+        raise SweepError(Argument("kpi"), f": unknown KPI {kpi!r} (known: {', '.join(known)})")
     if axis not in dict(spec.grid):
         raise SweepError(
-            Option("axis"), f": {axis!r} is not a grid key (grid: {', '.join(k for k, _ in spec.grid)})"
+            Argument("axis"), f": {axis!r} is not a grid key (grid: {', '.join(k for k, _ in spec.grid)})"
         )
 
 

@@ -11,12 +11,12 @@ from __future__ import annotations
 import copy
 import itertools
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from app.errors import SortCellError
+from app.errors import Argument, SortCellError
 from app.paths import DATA_ROOT, SCHEMAS_DIR
 
 SPEC_FORMAT = "sortcell.sweep/1"
@@ -26,35 +26,8 @@ RUN_KEYS = ("planner", "policy", "motion")  # grid keys that are arguments of ru
 ROBOTS_KEY = "robots"  # a grid key: lists of robot ids, or n (the scene's first n robots)
 
 
-@dataclass(frozen=True)
-class Option:
-    """A sweep option an error names: its keyword (engine, workers, max_rows, json_path, kpi, axis) and
-    the value given, where the message shows it."""
-
-    name: str
-    value: object = None
-
-    def worded(self, flag: str | None) -> str:
-        """As the library takes it (max_rows=10100), or as the front end's `flag` (--max-rows 10100)."""
-        if flag is None:
-            return self.name if self.value is None else f"{self.name}={self.value}"
-        return flag if self.value is None else f"{flag} {self.value}"
-
-
 class SweepError(SortCellError):
-    """A sweep spec, its grid or a sweep's options are unusable (names the key and the value).
-
-    Its message is text and `Option`s: str() names an option by its keyword, and a front end that takes
-    the options as flags names its own (`worded`).
-    """
-
-    def __init__(self, *parts: str | Option) -> None:
-        self.parts = parts
-        super().__init__(self.worded({}))
-
-    def worded(self, flags: Mapping[str, str]) -> str:
-        """The message with each option named by `flags` (keyword -> flag), or by its keyword if absent."""
-        return "".join(p if isinstance(p, str) else p.worded(flags.get(p.name)) for p in self.parts)
+    """A sweep spec, its grid or a sweep's options are unusable (names the key, the option and the value)."""
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -239,7 +212,7 @@ def check_rows(spec: SweepSpec, max_rows: int = MAX_ROWS) -> None:
         raise SweepError(
             f"{spec.source}: {_n(spec.n_rows, 'row')} ({_n(spec.n_combinations, 'combination')} x "
             f"{_n(len(spec.seeds), 'seed')}) is more than the cap of {max_rows:,}; raise it with ",
-            Option("max_rows", spec.n_rows),
+            Argument("max_rows", spec.n_rows),
         )
 
 

@@ -1,49 +1,20 @@
-"""Shared fixtures: the paper scene and random paper-like scenes, with their problems built once."""
+"""Shared fixtures: the paper scene, the robots, and factories of problems built once (tests/support/problems).
+
+Fixtures only: the helpers themselves live in tests/support, which modules import when they need one at
+import time (a parametrize list, a module constant); nothing imports this file.
+"""
 
 from __future__ import annotations
 
-import functools
-import os
+from collections.abc import Callable
 
 import pytest
 
 from app.paths import DEFAULT_SCENE
 from app.planning.problem import Problem
-from app.world.scene import Scene, cell_for, load_scene, random_scene_dict, scene_from_dict
-
-ROBOTS = ("arm4", "scara4", "gantry4")
-
-
-def _table_mutant() -> str:
-    """Under mutation testing (mutmut), the mutant being tried if it is in the problem tables' code, else "".
-
-    Workers fork from a process that already built problems with the unmutated code: a problem cached
-    then would hide a mutant of the tables, so each such mutant gets problems of its own. Planner
-    mutants share the cache, which is what makes a run of the planners' mutants fast.
-    """
-    mutant = os.environ.get("MUTANT_UNDER_TEST", "")
-    return mutant if mutant.startswith("app.planning.problem.") else ""
-
-
-def random_problem(seed: int, n_cubes: int = 9, robot: str = "arm4") -> Problem:
-    """The problem of a random paper-like scene, built once per (seed, cubes, robot)."""
-    return _random_problem(seed, n_cubes, robot, _table_mutant())
-
-
-@functools.cache
-def _random_problem(seed: int, n_cubes: int, robot: str, mutant: str) -> Problem:
-    data = random_scene_dict(seed=seed, n_cubes=n_cubes, robot=robot)
-    return Problem(scene_from_dict(data, source=data["name"]))
-
-
-def paper_problem(robot: str = "arm4") -> Problem:
-    """The problem of the robot's own standard cell (scenes/paper.json for arm4), built once."""
-    return _paper_problem(robot, _table_mutant())
-
-
-@functools.cache
-def _paper_problem(robot: str, mutant: str) -> Problem:
-    return Problem(load_scene(cell_for(robot)))
+from app.world.scene import Scene
+from app.world.scene_file import load_scene
+from tests.support import problems
 
 
 @pytest.fixture(scope="session")
@@ -51,6 +22,18 @@ def paper_scene() -> Scene:
     return load_scene(DEFAULT_SCENE)
 
 
-@pytest.fixture(params=ROBOTS)
+@pytest.fixture(scope="session")
+def random_problem() -> Callable[..., Problem]:
+    """`random_problem(seed, n_cubes=9, robot="arm4")`: a random paper-like scene's problem, built once."""
+    return problems.random_problem
+
+
+@pytest.fixture(scope="session")
+def paper_problem() -> Callable[..., Problem]:
+    """`paper_problem(robot="arm4")`: the problem of the robot's own standard cell, built once."""
+    return problems.paper_problem
+
+
+@pytest.fixture(params=problems.ROBOTS)
 def robot_name(request: pytest.FixtureRequest) -> str:
     return request.param

@@ -20,6 +20,7 @@ def test_simulate_prints_the_schedule_of_the_paper_scene(tmp_path):
     assert lines[-1].startswith("total value ")
 
 
+@pytest.mark.slow
 def test_scene_writes_the_same_file_for_the_same_seed(tmp_path):
     a, b = tmp_path / "a.json", tmp_path / "b.json"
     assert sortcell("scene", "--seed", "3", "--cubes", "12", "-o", str(a)).returncode == 0
@@ -52,6 +53,7 @@ def test_a_broken_scene_file_gives_one_line_and_exit_code_2(tmp_path, text, need
     _assert_one_line_error(sortcell("simulate", "--scene", str(path)), str(path), needle)
 
 
+@pytest.mark.slow
 def test_unknown_cube_ids_missing_files_and_bad_arguments_are_one_line_errors(tmp_path):
     _assert_one_line_error(sortcell("simulate", "--order", "c1,zz"), "'zz'")
     _assert_one_line_error(sortcell("simulate", "--scene", str(tmp_path / "nope.json")), "nope.json")
@@ -63,6 +65,7 @@ def test_unknown_cube_ids_missing_files_and_bad_arguments_are_one_line_errors(tm
     _assert_one_line_error(sortcell("simulate", "--robot", "ur5"), "ur5")
 
 
+@pytest.mark.slow
 def test_plan_prints_the_chosen_cubes_value_cycle_time_and_plan_time():
     out = sortcell("plan", "--planner", "exact")
     assert out.returncode == 0, out.stderr
@@ -71,12 +74,14 @@ def test_plan_prints_the_chosen_cubes_value_cycle_time_and_plan_time():
     assert last.startswith("total value ") and "cycle time" in last and "plan time" in last
 
 
+@pytest.mark.slow
 def test_plan_refuses_bad_ga_parameters_in_one_line():
     _assert_one_line_error(sortcell("plan", "--population", "0"), "population")
     _assert_one_line_error(sortcell("plan", "--mutation-rate", "2"), "mutation_rate")
     _assert_one_line_error(sortcell("plan", "--planner", "annealing"), "--planner")
 
 
+@pytest.mark.slow
 def test_compare_prints_the_papers_tables_and_writes_json_and_a_plot(tmp_path):
     js, png = tmp_path / "c.json", tmp_path / "c.png"
     out = sortcell("compare", "--sets", "2", "--planners", "sequential,ga", "--json", str(js), "--plot", str(png))
@@ -92,6 +97,7 @@ def test_compare_prints_the_papers_tables_and_writes_json_and_a_plot(tmp_path):
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
+@pytest.mark.slow
 def test_plan_exports_a_program_and_trajectory_that_verify_accepts(tmp_path):
     prog, csv = tmp_path / "program.json", tmp_path / "traj.csv"
     out = sortcell("plan", "--planner", "ga", "--seed", "3", "-o", str(prog), "--csv", str(csv))
@@ -122,6 +128,7 @@ def test_plan_writes_nothing_when_the_output_folder_is_missing(tmp_path):
     assert not target.parent.exists()
 
 
+@pytest.mark.slow
 def test_negative_seeds_a_missing_plot_folder_and_an_unusable_host_are_one_line_errors(tmp_path):
     _assert_one_line_error(sortcell("scene", "--seed", "-1", "-o", str(tmp_path / "s.json")), "--seed")
     _assert_one_line_error(sortcell("plan", "--seed", "-1"), "--seed")
@@ -130,6 +137,7 @@ def test_negative_seeds_a_missing_plot_folder_and_an_unusable_host_are_one_line_
 
 
 # ------------------------------------------------------------------------------- outputs refused early
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "args, given",
     [
@@ -150,6 +158,7 @@ def test_an_output_that_is_a_folder_or_in_a_missing_folder_is_refused_before_any
     assert sorted(p.name for p in tmp_path.rglob("*")) == ["out"]  # nothing written anywhere
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "args",
     [
@@ -219,6 +228,7 @@ def _check_row(line: str, edges: dict, left: dict, right: dict) -> int:
     return len(left) + len(right)
 
 
+@pytest.mark.slow
 def test_the_schedule_table_lines_up_with_long_ids_and_material_names(long_names_scene):
     path, data = long_names_scene
     ids = [c["id"] for c in data["cubes"]]
@@ -245,6 +255,7 @@ def test_the_schedule_table_lines_up_with_long_ids_and_material_names(long_names
     assert sorted_rows >= 2 and checked >= 9 * 5
 
 
+@pytest.mark.slow
 def test_the_plan_table_lines_up_with_long_ids_and_material_names(long_names_scene):
     path, data = long_names_scene
     out = sortcell("plan", "--scene", str(path), "--planner", "greedy")
@@ -264,6 +275,7 @@ def test_the_plan_table_lines_up_with_long_ids_and_material_names(long_names_sce
 
 
 # ------------------------------------------------------------------------------- compare without exact
+@pytest.mark.slow
 def test_compare_goes_on_where_exact_refuses_and_says_over_how_many_scenes_it_measured(tmp_path):
     big = tmp_path / "big.json"
     assert sortcell("scene", "--seed", "4", "--cubes", "70", "-o", str(big)).returncode == 0  # > 62 cubes
@@ -287,6 +299,7 @@ def test_compare_goes_on_where_exact_refuses_and_says_over_how_many_scenes_it_me
     assert data["summary"]["sequential"]["ratio_scenes"] == 1 and data["summary"]["exact"]["scenes"] == 1
 
 
+@pytest.mark.slow
 def test_compare_without_exact_asked_for_still_finishes_on_scenes_too_large_for_it():
     out = sortcell("compare", "--sets", "1", "--cubes", "150", "--planners", "sequential")
     assert out.returncode == 0, out.stderr

@@ -18,6 +18,7 @@ def run_dir(tmp_path_factory):
     return out, res.stdout
 
 
+@pytest.mark.slow
 def test_a_run_folder_holds_one_program_per_robot_and_a_manifest_that_verifies(run_dir):
     out, stdout = run_dir
     assert sorted(p.name for p in out.iterdir()) == ["cell.json", "r1.json", "r2.json"]
@@ -32,11 +33,13 @@ def test_a_run_folder_holds_one_program_per_robot_and_a_manifest_that_verifies(r
     assert res.returncode == 0, res.stdout + res.stderr
 
 
+@pytest.mark.slow
 def test_a_program_of_the_run_verifies_alone(run_dir):
     out, _ = run_dir
     assert sortcell("verify", str(out / "r2.json")).returncode == 0
 
 
+@pytest.mark.slow
 def test_the_same_program_listed_for_both_robots_fails_verify(run_dir, tmp_path):
     out, _ = run_dir
     manifest = json.loads((out / "cell.json").read_text())
@@ -48,6 +51,7 @@ def test_the_same_program_listed_for_both_robots_fails_verify(run_dir, tmp_path)
     assert res.returncode == 1 and "Traceback" not in res.stderr
 
 
+@pytest.mark.slow
 def test_compare_policies_prints_one_row_per_policy_on_the_same_stream():
     res = sortcell("line", "--scene", LINE2, "--count", "12", "--planner", "greedy", "--compare-policies")
     assert res.returncode == 0, res.stderr
@@ -55,6 +59,7 @@ def test_compare_policies_prints_one_row_per_policy_on_the_same_stream():
     assert rows == ["independent", "zones", "coordinated"]
 
 
+@pytest.mark.slow
 def test_compare_robots_gives_the_value_each_added_robot_brings():
     res = sortcell("line", "--scene", LINE2, "--count", "12", "--policy", "independent", "--compare-robots")
     assert res.returncode == 0, res.stderr
@@ -84,6 +89,7 @@ def test_a_file_where_the_run_folder_should_be_is_refused_before_the_run(tmp_pat
     assert res.returncode == 2 and "is a file" in res.stderr
 
 
+@pytest.mark.slow
 def test_one_robot_of_a_line_runs_alone_and_its_program_verifies(tmp_path):
     out = tmp_path / "r2.json"
     res = sortcell(

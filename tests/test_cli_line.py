@@ -128,6 +128,7 @@ def test_a_batch_scene_runs_as_the_line_with_every_cube_known_at_t0(capsys, tmp_
     assert report["hindsight"]["value"] >= report["kpi"]["value"] - 1e-9
 
 
+@pytest.mark.slow
 def test_hindsight_past_the_exact_planners_reach_is_reported_not_a_crash(capsys, tmp_path):
     code, out, _ = _line(capsys, "--count", "70", "--planner", "spt", "--hindsight", "--json", str(tmp_path / "r"))
     assert code == 0

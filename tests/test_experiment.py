@@ -70,6 +70,7 @@ def test_ratio_and_share_are_over_the_scenes_exact_answered_only(three_scenes):
     assert ex.mean == pytest.approx(statistics.fmean(r.results["exact"].value for r in kept))
 
 
+@pytest.mark.slow
 def test_a_scene_exact_cannot_represent_is_marked_refused_and_the_comparison_goes_on():
     big = _scene(5, n_cubes=70)  # exact represents at most 62 cubes (int64 bit masks)
     (r,) = run_comparison([big], ["sequential", "exact"], seed=0)

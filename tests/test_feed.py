@@ -9,7 +9,7 @@ import pytest
 from app.errors import SceneError
 from app.paths import SCENES_DIR
 from app.world.feed import arrival_time, cube_dict, detect_time, stream
-from app.world.scene import load_scene, scene_from_dict
+from app.world.scene_file import load_scene, scene_from_dict
 
 LINE = json.loads((SCENES_DIR / "line.json").read_text())
 

@@ -24,6 +24,7 @@ def _mode(path) -> int:
     return stat.S_IMODE(path.stat().st_mode)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("umask, expected", [(0o022, 0o644), (0o077, 0o600)])
 def test_every_file_the_cli_writes_has_the_mode_the_umask_gives(tmp_path, umask, expected):
     def run(*args):

@@ -194,6 +194,7 @@ SETTINGS = settings(derandomize=True, deadline=None, database=None, suppress_hea
 
 
 # -------------------------------------------------------------------------------- scenes, in-process
+@pytest.mark.slow
 @settings(SETTINGS, max_examples=200)
 @given(m=mutations(PAPER))
 def test_a_hostile_scene_loads_within_the_limits_or_the_cli_refuses_it_in_one_line(m):
@@ -214,6 +215,7 @@ def test_a_hostile_scene_loads_within_the_limits_or_the_cli_refuses_it_in_one_li
 
 
 # -------------------------------------------------------------------------------- robots, in-process
+@pytest.mark.slow
 @settings(SETTINGS, max_examples=100)
 @given(name=st.sampled_from(sorted(ROBOT_SPECS)), data=st.data())
 def test_a_hostile_robot_json_loads_within_the_limits_or_is_refused_in_one_line(name, data):
@@ -247,6 +249,7 @@ def exported_program(tmp_path_factory) -> dict[str, Any]:
     return json.loads(path.read_text())
 
 
+@pytest.mark.slow
 @settings(SETTINGS, max_examples=40)
 @given(data=st.data())
 def test_a_hostile_program_is_verified_or_refused_in_one_line(exported_program, data):
@@ -287,6 +290,7 @@ def assert_cli_outcome(out: subprocess.CompletedProcess[str], file: Path, ok_cod
         assert out.returncode in ok_codes and out.stderr == "", (out.returncode, out.stderr)
 
 
+@pytest.mark.slow
 @settings(SETTINGS, max_examples=5)
 @given(m=mutations(PAPER), command=st.sampled_from(["plan", "simulate"]))
 def test_the_real_cli_plans_or_refuses_a_hostile_scene_without_hanging(m, command):
@@ -301,6 +305,7 @@ def test_the_real_cli_plans_or_refuses_a_hostile_scene_without_hanging(m, comman
             assert "total value" in out.stdout or "value" in out.stdout
 
 
+@pytest.mark.slow
 @settings(SETTINGS, max_examples=3)
 @given(data=st.data())
 def test_the_real_cli_verifies_or_refuses_a_hostile_program_without_hanging(exported_program, data):
@@ -323,6 +328,7 @@ def _scene_at_its_limits() -> dict[str, Any]:
     return data
 
 
+@pytest.mark.slow
 def test_every_planner_plans_a_scene_at_its_limits_with_finite_totals(tmp_path):
     path = tmp_path / "limits.json"
     path.write_text(json.dumps(_scene_at_its_limits()))

@@ -8,7 +8,8 @@ from app.world.kinematics import Kinematics
 from app.world.random_scene import cell_for
 from app.world.robot import load_robot
 from app.world.scene_file import load_scene
-from tests.conftest import ROBOTS
+from tests.support.problems import ROBOTS
+from tests.support.tiers import slow_except
 
 
 def _reachable_points_over_belt(robot_name: str, scene, n: int, rng: np.random.Generator):
@@ -38,7 +39,7 @@ def _reachable_points_over_belt(robot_name: str, scene, n: int, rng: np.random.G
     return np.array(pts)
 
 
-@pytest.mark.parametrize("robot_name", ROBOTS)
+@pytest.mark.parametrize("robot_name", slow_except(ROBOTS, ["scara4"]))
 def test_ik_reaches_every_reachable_point_over_the_belt_within_half_a_millimetre(robot_name):
     rng = np.random.default_rng(7)
     scene = load_scene(cell_for(robot_name))  # each cell has its robot's base at the world origin

@@ -18,6 +18,7 @@ from app.line.layout import LAYOUT_RANGES, camera_range, line_layout
 from app.paths import SCENES_DIR
 from app.planning.problem import Problem, ProblemSettings
 from app.world.scene_file import scene_from_dict
+from tests.support.tiers import slow_except
 
 
 @cache
@@ -142,7 +143,9 @@ LINES = [(m,) * n for m in ("arm4", "scara4", "gantry4") for n in (1, 2, 4)] + [
 ]
 
 
-@pytest.mark.parametrize("models", LINES, ids=["-".join(m) for m in LINES])
+@pytest.mark.parametrize(
+    "models", slow_except(LINES, [("arm4",), ("scara4",), ("arm4", "arm4")]), ids=["-".join(m) for m in LINES]
+)
 def test_every_layout_loads_runs_and_every_robot_reaches_the_belt(models: tuple[str, ...]) -> None:
     data = layout(models)
     scene = scene_from_dict(data)
@@ -153,7 +156,9 @@ def test_every_layout_loads_runs_and_every_robot_reaches_the_belt(models: tuple[
     assert len(spans(models)) == len(models)  # asserts each robot reaches the belt
 
 
-@pytest.mark.parametrize("models", [m for m in LINES if len(m) > 1], ids=lambda m: "-".join(m))
+@pytest.mark.parametrize(
+    "models", slow_except([m for m in LINES if len(m) > 1], [("arm4", "arm4")]), ids=lambda m: "-".join(m)
+)
 def test_footprints_run_upstream_to_downstream_without_overlapping(models: tuple[str, ...]) -> None:
     found = spans(models)
     for (lo_a, hi_a), (lo_b, hi_b) in zip(found, found[1:], strict=False):
@@ -163,7 +168,9 @@ def test_footprints_run_upstream_to_downstream_without_overlapping(models: tuple
 LAID_OUT = [m for m in LINES if m != ("arm4",)]  # line.json's own robot is kept, belt and all
 
 
-@pytest.mark.parametrize("models", LAID_OUT, ids=["-".join(m) for m in LAID_OUT])
+@pytest.mark.parametrize(
+    "models", slow_except(LAID_OUT, [("scara4",), ("arm4", "arm4")]), ids=["-".join(m) for m in LAID_OUT]
+)
 def test_the_belt_runs_on_at_least_0_3_m_past_the_last_robots_reach(models: tuple[str, ...]) -> None:
     data = layout(models)
     assert data["conveyor"]["length"] - spans(models)[-1][1] >= 0.3 - 1e-6

@@ -12,6 +12,7 @@ from app.line.hindsight import hindsight_value
 from app.paths import SCENES_DIR
 from app.verify.program import verify_program
 from app.world.scene_file import scene_from_dict
+from tests.support.tiers import slow_except
 
 LINE = json.loads((SCENES_DIR / "line.json").read_text())
 
@@ -28,7 +29,7 @@ def _facts(run):
     return ([(c.id, c.outcome, c.t_grip, c.t_release, c.t_busy_s) for c in run.cubes], run.order, run.sim_s)
 
 
-@pytest.mark.parametrize("planner", ["spt", "ga"])
+@pytest.mark.parametrize("planner", slow_except(["spt", "ga"], ["ga"]))
 def test_the_same_seed_gives_the_same_run(planner):
     sc = _scene()
     a, b = run_line(sc, planner=planner, seed=3, count=15), run_line(sc, planner=planner, seed=3, count=15)
@@ -55,7 +56,10 @@ def test_every_fed_cube_gets_one_outcome_and_nothing_is_picked_before_the_camera
     assert len(run.replan_ms) >= len(run.order) and all(ms >= 0 for ms in run.replan_ms)
 
 
-@pytest.mark.parametrize("planner", ["sequential", "greedy", "spt", "ga-paper", "ga", "exact"])
+@pytest.mark.parametrize(
+    "planner",
+    slow_except(["sequential", "greedy", "spt", "ga-paper", "ga", "exact"], ["sequential", "exact"]),
+)
 def test_no_online_run_beats_the_hindsight_optimum(planner):
     sc = _scene()
     for seed in (1, 2):
@@ -99,6 +103,7 @@ def test_a_stream_nobody_can_reach_ends_with_every_cube_lost():
     assert verify_program(line_program(run).to_dict()) == []
 
 
+@pytest.mark.slow
 def test_memory_stays_flat_over_thousands_of_cubes():
     """Tables are held only for the cubes on the belt between the camera and the end of reach; the IK
     cache holds one entry per path (here 0-2 mm across, 25 mm cubes: three paths)."""
@@ -145,6 +150,7 @@ def test_a_batch_of_a_feed_only_scene_is_refused_in_one_line():
         Problem(_scene())
 
 
+@pytest.mark.slow
 def test_the_scara_line_runs_verifies_and_stays_within_its_hindsight():
     from app.world.scene_file import load_scene
 

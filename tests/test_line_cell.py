@@ -10,6 +10,7 @@ from app.errors import SceneError
 from app.line.engine import run_line
 from app.paths import ROBOTS_DIR, SCENES_DIR
 from app.world.scene_file import load_scene, scene_from_dict
+from tests.support.tiers import slow_except
 
 LINE2 = json.loads((SCENES_DIR / "line-2.json").read_text())
 SCARA = json.loads((ROBOTS_DIR / "scara4" / "robot.json").read_text())
@@ -54,6 +55,7 @@ def test_each_robot_is_busy_with_one_pick_at_a_time(run):
         assert all(a <= b + 1e-9 for a, b in zip(r.finishes, r.starts[1:], strict=False))
 
 
+@pytest.mark.slow
 def test_zones_split_the_materials_by_their_share_of_the_stream(line2):
     # mix 0.5 plastic, 0.3 wood, 0.2 metal: plastic to r1, then wood and metal to r2 (0.5 each)
     run = run_line(line2, planner="ga", policy="zones", seed=5, count=40)
@@ -89,6 +91,7 @@ def test_no_two_robots_hold_a_shared_zone_at_once(run):
     assert clashes == []
 
 
+@pytest.mark.slow
 def test_the_same_seed_gives_the_same_several_robot_run(line2):
     a = run_line(line2, planner="ga", policy="independent", seed=2, count=15)
     b = run_line(line2, planner="ga", policy="independent", seed=2, count=15)
@@ -137,6 +140,7 @@ def _gantry_over_r1(bin_height):
     return scene_from_dict(data, source="gantry-over.json")
 
 
+@pytest.mark.slow
 def test_a_bin_another_robots_arm_passes_through_is_refused_and_a_low_one_is_not():
     with pytest.raises(
         SceneError, match=r"robots\[1\]\.bins\[0\]: robot r1's arm passes through robot g's plastic"
@@ -146,7 +150,7 @@ def test_a_bin_another_robots_arm_passes_through_is_refused_and_a_low_one_is_not
     assert len(run.cubes) == 3
 
 
-@pytest.mark.parametrize("policy", ["coordinated", "independent"])
+@pytest.mark.parametrize("policy", slow_except(["coordinated", "independent"], ["independent"]))
 def test_every_robots_program_replays_alone_and_the_programs_keep_apart_and_agree(line2, policy):
     from app.line.engine import line_programs
     from app.verify.cell import check_cell_programs
@@ -180,6 +184,7 @@ def test_the_report_gives_each_robots_kpis_from_the_cube_log_and_keeps_its_schem
     assert report["kpi"]["utilisation"] == pytest.approx(busy / (2 * span))  # two robots share the span
 
 
+@pytest.mark.slow
 def test_the_report_gives_each_robot_its_own_motion_profile(tmp_path):
     import shutil
 
@@ -222,12 +227,14 @@ def small_streams(line2):
     return out
 
 
+@pytest.mark.slow
 def test_no_policy_beats_the_exact_cell_yardstick_on_small_streams(small_streams):
     for values, best in small_streams:
         assert max(values.values()) <= best + 1e-9
     assert any(values["coordinated"] < best for values, best in small_streams)  # the yardstick is not slack-free
 
 
+@pytest.mark.slow
 def test_coordinated_sorts_at_least_what_independent_sorts_over_small_streams(small_streams):
     coordinated = sum(v["coordinated"] for v, _ in small_streams)
     independent = sum(v["independent"] for v, _ in small_streams)

@@ -4,7 +4,6 @@ import copy
 import json
 import math
 
-import jsonschema
 import pytest
 
 from app.line.engine import run_line
@@ -17,11 +16,11 @@ from app.line.report import (
     report_schema_error,
     summary_table,
 )
-from app.paths import SCENES_DIR, SCHEMAS_DIR
+from app.paths import SCENES_DIR
 from app.world.scene_file import scene_from_dict
+from tests.support.schemas import check_schema, validation_errors
 
 LINE = json.loads((SCENES_DIR / "line.json").read_text())
-SCHEMA = json.loads((SCHEMAS_DIR / "line-report.schema.json").read_text())
 WALL_FIELDS = ("wall_s",)  # and the replans' measured times
 MEASURED_REPLAN_FIELDS = ("p50_ms", "p99_ms", "max_ms", "over_budget")
 
@@ -34,7 +33,7 @@ def _scene(feed=None, **top):
 
 
 def _validate(report):
-    errors = list(jsonschema.Draft202012Validator(SCHEMA).iter_errors(report))
+    errors = validation_errors(report, "line-report")
     assert errors == [], [e.message for e in errors[:3]]
     assert report_schema_error(report) is None
 
@@ -56,7 +55,7 @@ def report(run):
 
 
 def test_the_committed_schema_is_a_valid_json_schema():
-    jsonschema.Draft202012Validator.check_schema(SCHEMA)
+    check_schema("line-report")
 
 
 def test_a_report_validates_against_the_committed_schema(report):

@@ -24,8 +24,9 @@ from app.world.motion import JerkProfile, MotionError, motion_profile
 from app.world.random_scene import cell_for, random_scene_dict
 from app.world.robot import load_robot
 from app.world.scene_file import load_scene, scene_from_dict
-from tests.conftest import ROBOTS
 from tests.golden.regenerate import PLANNER, arrival_order
+from tests.support.problems import ROBOTS
+from tests.support.tiers import slow_except
 
 # arm4's limits restated from robots/arm4 (robot.urdf velocities, robot.json accelerations and jerks)
 ARM4_V = np.array([2.0, 2.0, 2.0, 3.0])  # rad/s
@@ -164,7 +165,7 @@ def test_the_acceleration_is_continuous_at_every_join_in_jerk_mode_and_jumps_in_
 
 @pytest.mark.parametrize("motion", ["trapezoid", "jerk"])
 @pytest.mark.parametrize("robot", ROBOTS)
-@pytest.mark.parametrize("seed", [None, 5, 11])
+@pytest.mark.parametrize("seed", slow_except([None, 5, 11], [None]))
 def test_programs_of_every_robot_and_profile_pass_verify_on_its_own_cell_and_random_scenes_of_it(
     robot, seed, motion
 ):
@@ -368,6 +369,7 @@ def test_an_unknown_motion_on_the_command_line_is_one_line_and_exit_2(command, c
     assert err.count("\n") == 1 and "--motion: invalid choice: 'smooth'" in err
 
 
+@pytest.mark.slow
 def test_plan_with_motion_jerk_writes_a_jerk_program_that_verifies(tmp_path, capsys):
     out = tmp_path / "jerk.json"
     assert main(["plan", "--robot", "scara4", "--motion", "jerk", "-o", str(out)]) == 0

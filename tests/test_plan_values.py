@@ -7,8 +7,7 @@ from app.planning import PLANNER_NAMES, run_planner
 from app.planning.schedule import simulate
 from app.programs.compile import compile_program
 from app.verify.program import verify_program
-from tests.conftest import random_problem
-from tests.independent import GRID_DT, trapezoid_movej_time
+from tests.support.independent import GRID_DT, trapezoid_movej_time
 
 CASES = [(seed, robot) for seed in (140, 141) for robot in ("arm4", "scara4")]
 
@@ -27,7 +26,7 @@ def _scene_numbers(pr):
 
 
 @pytest.mark.parametrize("seed, robot", CASES)
-def test_every_planners_schedule_follows_from_raw_ik_and_the_trapezoid_rule(seed, robot):
+def test_every_planners_schedule_follows_from_raw_ik_and_the_trapezoid_rule(seed, robot, random_problem):
     """Each pick, recomputed from the tables' IK poses and robot.json: MoveJ there (trapezoids), arrive
     before the descent, contact on the 0.1 s grid with the cube on the belt, grip, lift, carry, release."""
     pr = random_problem(seed, 9, robot)
@@ -58,7 +57,7 @@ def test_every_planners_schedule_follows_from_raw_ik_and_the_trapezoid_rule(seed
 
 
 @pytest.mark.parametrize("seed, robot", CASES[:2])
-def test_every_planners_plan_passes_the_independent_replay_with_the_value_it_claims(seed, robot):
+def test_every_planners_plan_passes_the_independent_replay_with_the_value_it_claims(seed, robot, random_problem):
     """Compiled to a program and replayed by app.verify.program (yourdfpy FK, cubes moved with the belt): no
     failed check, so the cubes the replay sees sorted are the plan's, worth what the plan says."""
     pr = random_problem(seed, 9, robot)

@@ -22,9 +22,9 @@ from app.planning.operators import (
     swap_mutation,
 )
 from app.planning.problem import HOME
-from tests.conftest import paper_problem, random_problem
 from tests.golden.regenerate import GOLDEN
-from tests.independent import arrival_order_from_geometry, best_value_then_earliest_finish
+from tests.support.independent import arrival_order_from_geometry, best_value_then_earliest_finish
+from tests.support.tiers import slow_except
 
 
 def brute_force_best(problem) -> float:
@@ -36,15 +36,22 @@ def brute_force_best(problem) -> float:
     return best
 
 
-@pytest.mark.parametrize("seed, robot", [(s, r) for s in (11, 12, 13) for r in ("arm4", "scara4", "gantry4")])
-def test_the_exact_planner_equals_brute_force_over_every_order(seed, robot):
+@pytest.mark.parametrize(
+    "seed, robot",
+    slow_except(
+        [(s, r) for s in (11, 12, 13) for r in ("arm4", "scara4", "gantry4")],
+        [(12, "arm4"), (13, "scara4")],
+        rows=True,
+    ),
+)
+def test_the_exact_planner_equals_brute_force_over_every_order(seed, robot, random_problem):
     pr = random_problem(seed, 7, robot)
     order = solve_exact(pr)
     assert pr.decode(order).value == brute_force_best(pr)
 
 
-@pytest.mark.parametrize("seed", range(8))
-def test_no_planner_beats_exact_and_every_plan_decodes_to_the_cubes_it_names(seed):
+@pytest.mark.parametrize("seed", slow_except(range(8), [1, 4]))
+def test_no_planner_beats_exact_and_every_plan_decodes_to_the_cubes_it_names(seed, random_problem):
     pr = random_problem(100 + seed, 9, ("arm4", "scara4", "gantry4")[seed % 3])
     results = {name: run_planner(pr, name, seed=seed) for name in PLANNER_NAMES}
     optimum = results["exact"].value
@@ -56,20 +63,21 @@ def test_no_planner_beats_exact_and_every_plan_decodes_to_the_cubes_it_names(see
         assert res.value == sum(values[pr.scene.data["cubes"][i]["material"]] for i in res.order), name
 
 
-def test_our_ga_finds_the_optimum_on_every_one_of_twenty_fixed_scenes():
+@pytest.mark.slow
+def test_our_ga_finds_the_optimum_on_every_one_of_twenty_fixed_scenes(random_problem):
     for seed in range(300, 320):
         pr = random_problem(seed, 9)
         assert run_planner(pr, "ga", seed=seed).value == run_planner(pr, "exact").value, seed
 
 
 @pytest.mark.parametrize("name", ["ga", "ga-paper"])
-def test_the_same_seed_gives_the_same_plan(name):
+def test_the_same_seed_gives_the_same_plan(name, random_problem):
     pr = random_problem(21)
     a, b = run_planner(pr, name, seed=5), run_planner(pr, name, seed=5)
     assert a.order == b.order and a.history == b.history
 
 
-def test_ga_paper_runs_with_exactly_the_papers_parameters():
+def test_ga_paper_runs_with_exactly_the_papers_parameters(random_problem):
     pr = random_problem(22)
     res = run_planner(pr, "ga-paper", seed=1)
     assert res.params == {
@@ -83,15 +91,18 @@ def test_ga_paper_runs_with_exactly_the_papers_parameters():
     assert len(history) == 110  # without the early stop, exactly 110 generations
 
 
-def test_on_the_paper_scene_sequential_sorts_8_points_as_the_golden_program_does():
+def test_on_the_paper_scene_sequential_sorts_8_points_as_the_golden_program_does(paper_problem):
     res = run_planner(paper_problem(), "sequential")
     assert res.value == 8  # the paper's own figure for sequential sorting, and our golden program's
     golden = json.loads(GOLDEN.read_text())
     assert res.cube_ids(paper_problem()) == golden["summary"]["picked"] == ["c1", "c2", "c3", "c4", "c7"]
 
 
-@pytest.mark.parametrize("seed, robot", [(s, r) for s in (23, 24, 25) for r in ("arm4", "scara4")])
-def test_sequential_picks_in_the_arrival_order_the_scenes_geometry_gives(seed, robot):
+@pytest.mark.parametrize(
+    "seed, robot",
+    slow_except([(s, r) for s in (23, 24, 25) for r in ("arm4", "scara4")], [(24, "scara4")], rows=True),
+)
+def test_sequential_picks_in_the_arrival_order_the_scenes_geometry_gives(seed, robot, random_problem):
     """Most downstream first, computed here from the cubes' xyz and the belt's direction in the JSON."""
     pr = random_problem(seed, 9, robot)
     ids = [c.id for c in pr.scene.cubes]
@@ -123,7 +134,7 @@ def _dispatch_by_rule(pr, key) -> list[int]:
 
 
 @pytest.mark.parametrize("seed, robot", [(s, r) for s in (24, 26) for r in ("arm4", "scara4")])
-def test_greedy_and_spt_follow_their_rules_restated_pick_by_pick(seed, robot):
+def test_greedy_and_spt_follow_their_rules_restated_pick_by_pick(seed, robot, random_problem):
     """greedy: most valuable meetable cube, ties to the soonest finish; spt: soonest finish, ties to the
     higher value; remaining ties to the cube listed first in the scene."""
     pr = random_problem(seed, 9, robot)
@@ -139,7 +150,8 @@ def test_greedy_and_spt_follow_their_rules_restated_pick_by_pick(seed, robot):
 TIE_CASES = [(s, n, r) for s in (500, 501, 502, 503) for n in (6, 7) for r in ("arm4", "scara4")]
 
 
-def test_exact_takes_the_earliest_finish_among_plans_of_the_best_value():
+@pytest.mark.slow
+def test_exact_takes_the_earliest_finish_among_plans_of_the_best_value(random_problem):
     """Brute force over every ordered subset: of all plans with the most value, exact's frees the arm first."""
     tied = 0
     for seed, n, robot in TIE_CASES:
@@ -152,8 +164,8 @@ def test_exact_takes_the_earliest_finish_among_plans_of_the_best_value():
     assert tied >= len(TIE_CASES) // 2  # most scenes have optimal plans of different cycle times
 
 
-@pytest.mark.parametrize("robot", ["arm4", "scara4"])
-def test_the_ga_breaks_ties_in_value_by_the_earliest_finish(robot):
+@pytest.mark.parametrize("robot", slow_except(["arm4", "scara4"], ["arm4"]))
+def test_the_ga_breaks_ties_in_value_by_the_earliest_finish(robot, random_problem):
     """README: ties in value go to the plan that frees the arm earliest; brute force says which that is."""
     for seed, n in [(500, 6), (501, 6), (502, 7), (503, 7)]:
         pr = random_problem(seed, n, robot)
@@ -171,24 +183,24 @@ def test_the_ga_breaks_ties_in_value_by_the_earliest_finish(robot):
         ({"crossover_rate": -0.1}, "crossover_rate"),
     ],
 )
-def test_out_of_range_ga_parameters_are_refused_by_name(kwargs, field):
+def test_out_of_range_ga_parameters_are_refused_by_name(kwargs, field, random_problem):
     with pytest.raises(PlannerError, match=field):
         run_planner(random_problem(0), "ga", **kwargs)
 
 
-def test_unknown_planners_and_ga_parameters_for_other_planners_are_refused():
+def test_unknown_planners_and_ga_parameters_for_other_planners_are_refused(random_problem):
     with pytest.raises(PlannerError, match="unknown planner"):
         run_planner(random_problem(0), "simulated-annealing")
     with pytest.raises(PlannerError, match="only to the GA"):
         run_planner(random_problem(0), "exact", population=10)
 
 
-def test_exact_refuses_a_scene_past_its_size_limit_with_a_clear_message():
+def test_exact_refuses_a_scene_past_its_size_limit_with_a_clear_message(random_problem):
     with pytest.raises(PlannerError, match="too large to solve exactly"):
         solve_exact(random_problem(0, 20), ExactOptions(max_states=50))
 
 
-def test_exact_solves_twenty_cube_scenes():
+def test_exact_solves_twenty_cube_scenes(random_problem):
     pr = random_problem(31, 20)
     res = run_planner(pr, "exact")
     assert res.value >= run_planner(pr, "greedy").value and res.value >= run_planner(pr, "ga", seed=0).value
@@ -234,8 +246,8 @@ def test_the_neighbourhood_holds_every_insert_and_swap_exactly_once(n):
     assert {tuple(m) for m in maps.tolist()} == expected
 
 
-@pytest.mark.parametrize("n_cubes", [1, 2, 3, 4, 5])
-def test_every_planner_handles_scenes_of_a_few_cubes_and_the_ga_finds_their_optimum(n_cubes):
+@pytest.mark.parametrize("n_cubes", slow_except([1, 2, 3, 4, 5], [1, 2]))
+def test_every_planner_handles_scenes_of_a_few_cubes_and_the_ga_finds_their_optimum(n_cubes, random_problem):
     for seed in range(3):
         pr = random_problem(seed, n_cubes)
         results = {name: run_planner(pr, name, seed=seed) for name in PLANNER_NAMES}
@@ -256,12 +268,12 @@ def test_the_ga_compares_value_first_whatever_the_scale_of_the_values(scale):
     assert run_planner(pr, "ga").value == pytest.approx(run_planner(pr, "exact").value, rel=1e-12)
 
 
-def test_exact_refuses_a_problem_past_its_work_budget():
+def test_exact_refuses_a_problem_past_its_work_budget(random_problem):
     with pytest.raises(PlannerError, match="expansions"):
         solve_exact(random_problem(0, 20), ExactOptions(max_expansions=1000))
 
 
-def test_a_negative_seed_is_refused_by_name():
+def test_a_negative_seed_is_refused_by_name(random_problem):
     with pytest.raises(PlannerError, match="seed"):
         run_planner(random_problem(0), "ga", seed=-1)
 
@@ -273,7 +285,7 @@ def _initial_best(pr, seed: int, population: int = 20) -> float:
     return max(pr.decode(random_chromosome(pr.n_cubes, rng)).value for _ in range(population))
 
 
-def test_the_paper_ga_stops_exactly_patience_generations_after_its_last_improvement():
+def test_the_paper_ga_stops_exactly_patience_generations_after_its_last_improvement(random_problem):
     """Table 1's early stop restated: count generations whose best is no better than before; stop when the
     count reaches the patience. The best reported is the value of the plan returned, and never below the
     best of the first population."""
@@ -297,7 +309,7 @@ def test_the_paper_ga_stops_exactly_patience_generations_after_its_last_improvem
     assert improved_late >= 2  # guard: some runs did improve on their first population, and the count restarted
 
 
-def test_without_crossover_or_mutation_the_paper_ga_never_improves_on_its_first_population():
+def test_without_crossover_or_mutation_the_paper_ga_never_improves_on_its_first_population(random_problem):
     from app.planning.ga_paper import ga_paper
 
     for seed in (2, 6):
@@ -309,7 +321,7 @@ def test_without_crossover_or_mutation_the_paper_ga_never_improves_on_its_first_
         assert pr.decode(order).value == history[-1]
 
 
-def test_mutation_alone_lets_the_paper_ga_improve_on_its_first_population():
+def test_mutation_alone_lets_the_paper_ga_improve_on_its_first_population(random_problem):
     from app.planning.ga_paper import ga_paper
 
     pr = random_problem(22)
@@ -321,7 +333,7 @@ def test_mutation_alone_lets_the_paper_ga_improve_on_its_first_population():
     assert max(gains) > 0
 
 
-def test_the_paper_ga_reports_progress_every_ten_generations_with_its_best_so_far():
+def test_the_paper_ga_reports_progress_every_ten_generations_with_its_best_so_far(random_problem):
     from app.planning.ga_paper import ga_paper
 
     calls: list[tuple[float, float]] = []
@@ -394,7 +406,7 @@ def test_paper_mutation_swaps_a_full_chromosome_and_otherwise_swaps_or_replaces_
 
 
 # ------------------------------------------------------------------------------ our GA, observable steps
-def test_our_ga_reports_progress_from_its_climbed_seeds_then_once_per_generation():
+def test_our_ga_reports_progress_from_its_climbed_seeds_then_once_per_generation(random_problem):
     from app.planning.ga import GAOptions, ga
 
     pr = random_problem(27)
@@ -405,7 +417,8 @@ def test_our_ga_reports_progress_from_its_climbed_seeds_then_once_per_generation
     assert calls[1:] == [((g + 1) / 60, h) for g, h in enumerate(history)]
 
 
-def test_our_ga_stops_6_generations_after_its_last_improvement_and_reports_the_plans_value():
+@pytest.mark.slow
+def test_our_ga_stops_6_generations_after_its_last_improvement_and_reports_the_plans_value(random_problem):
     """Patience 6: on two cubes the first climb already holds the best plan (its neighbourhood is every
     order), so it stops after exactly 6 generations; on nine cubes it runs at least 6 generations past its
     last gain in value (a gain in finish time, which the history does not show, may extend it)."""
@@ -507,7 +520,7 @@ def test_ga_rates_accept_0_and_1_and_refuse_what_is_past_them_or_not_a_number(fi
 
 
 @pytest.mark.parametrize("field, hi", [("max_states", 10**8), ("max_expansions", 10**10)])
-def test_exacts_limits_are_checked_by_name_from_1_to_their_maximum(field, hi):
+def test_exacts_limits_are_checked_by_name_from_1_to_their_maximum(field, hi, random_problem):
     pr = random_problem(0, 3)
     assert solve_exact(pr, ExactOptions(**{field: hi})) == solve_exact(pr)
     for bad in (0, hi + 1):
@@ -515,7 +528,7 @@ def test_exacts_limits_are_checked_by_name_from_1_to_their_maximum(field, hi):
             solve_exact(pr, ExactOptions(**{field: bad}))
 
 
-def test_exacts_work_budget_counts_every_state_and_cube_pair_it_tries_in_all():
+def test_exacts_work_budget_counts_every_state_and_cube_pair_it_tries_in_all(random_problem):
     """Two cubes: 2 pairs from the start, then one per state of the first layer (a state per cube that can
     be met first); the budget is a total, so exactly that many pass and one fewer is refused."""
     for seed in range(6):
@@ -534,7 +547,7 @@ def test_exacts_work_budget_counts_every_state_and_cube_pair_it_tries_in_all():
     assert solve_exact(one, ExactOptions(max_expansions=1)) == [0]  # one cube: one pair, within a budget of 1
 
 
-def test_sequential_follows_the_belt_not_the_order_cubes_are_listed_in_the_file():
+def test_sequential_follows_the_belt_not_the_order_cubes_are_listed_in_the_file(random_problem):
     from app.planning.problem import Problem
     from app.world.random_scene import random_scene_dict
     from app.world.scene_file import scene_from_dict
@@ -550,7 +563,7 @@ def test_sequential_follows_the_belt_not_the_order_cubes_are_listed_in_the_file(
     assert res.cube_ids(pr) == run_planner(random_problem(23), "sequential").cube_ids(random_problem(23))
 
 
-def test_exact_says_where_its_budget_ran_out_and_reports_progress_layer_by_layer():
+def test_exact_says_where_its_budget_ran_out_and_reports_progress_layer_by_layer(random_problem):
     pr = random_problem(0)
     with pytest.raises(
         PlannerError, match=r"^exact: 9 cubes need more than 1 expansions \(at pick 1\); this scene is "
@@ -568,12 +581,12 @@ def test_exact_says_where_its_budget_ran_out_and_reports_progress_layer_by_layer
     assert list(values) == sorted(values) and values[-1] == pr.decode(order).value
 
 
-def test_the_paper_ga_pads_short_chromosomes_with_no_cube_at_all():
+def test_the_paper_ga_pads_short_chromosomes_with_no_cube_at_all(random_problem):
     """Padding must add no pick: a padded gene (-1) is skipped, so a chromosome is worth what it decodes to."""
-    from app.planning.ga_paper import _pad
+    from app.planning.ga_paper import pad
 
     pr = random_problem(22)
     chromosomes = [np.array([4]), np.array([1, 0]), np.arange(9)]
-    padded = _pad(chromosomes, 9)
+    padded = pad(chromosomes, 9)
     assert padded[0].tolist() == [4] + [-1] * 8 and padded[1].tolist() == [1, 0] + [-1] * 7
     assert pr.evaluate(padded).tolist() == [pr.decode(c).value for c in chromosomes]

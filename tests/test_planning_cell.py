@@ -87,10 +87,12 @@ def later(problems: tuple[Problem, ...], r: int, start: Start) -> tuple[Problem,
     ("seed", "n", "shifts", "late", "dt"),
     [
         (0, 6, (0.0, ADJACENT), None, None),
-        (1, 6, (0.0, OVERLAP), None, None),
+        pytest.param(1, 6, (0.0, OVERLAP), None, None, marks=pytest.mark.slow),
         (2, 5, (0.0, 0.15), None, None),  # reaches mostly shared: who takes what is the whole question
-        (3, 6, (0.0, OVERLAP), Start(source=2, t_free=1.5), None),  # the downstream robot busy, at its wood bin
-        (5, 6, (0.0, OVERLAP), None, 0.04),  # the downstream robot on a coarser grid than its own 0.02 s
+        # the downstream robot busy, at its wood bin
+        pytest.param(3, 6, (0.0, OVERLAP), Start(source=2, t_free=1.5), None, marks=pytest.mark.slow),
+        # the downstream robot on a coarser grid than its own 0.02 s
+        pytest.param(5, 6, (0.0, OVERLAP), None, 0.04, marks=pytest.mark.slow),
     ],
 )
 def test_the_exact_cell_plan_equals_brute_force_over_every_assignment_and_order(seed, n, shifts, late, dt):
@@ -153,6 +155,7 @@ def share_results() -> list[tuple[float, float, float, tuple[tuple[int, ...], ..
     return out
 
 
+@pytest.mark.slow
 def test_the_cell_ga_reaches_the_exact_optimum_on_most_small_cells():
     results = share_results()
     share = np.mean([ga >= exact - 1e-9 for ga, exact, *_ in results])
@@ -160,12 +163,14 @@ def test_the_cell_ga_reaches_the_exact_optimum_on_most_small_cells():
     assert np.mean([ga / exact for ga, exact, *_ in results]) >= 0.98
 
 
+@pytest.mark.slow
 def test_the_cell_ga_is_never_above_the_exact_optimum_nor_below_a_rule():
     for ga, exact, rule, _, line in share_results():
         assert rule - 1e-9 <= ga <= exact + 1e-9
         assert rule - 1e-9 <= line <= exact + 1e-9  # the line preset keeps every rule seed
 
 
+@pytest.mark.slow
 def test_no_cube_is_in_two_robots_orders_and_each_order_decodes_to_its_value():
     for (seed, dx), (value, _, _, orders, _) in zip(SHARE_SEEDS, share_results(), strict=True):
         problems = cell(seed, 10, (0.0, dx))
@@ -277,13 +282,13 @@ def neighbours(seqs: list[list[int]], n: int):
     ("seed", "dx", "rule", "on", "late"),
     [
         (30, ADJACENT, "greedy", 0, None),
-        (31, OVERLAP, "spt", 1, None),
-        (32, OVERLAP, "sequential", 0, None),
-        (33, 0.15, "greedy", 1, None),
+        pytest.param(31, OVERLAP, "spt", 1, None, marks=pytest.mark.slow),
+        pytest.param(32, OVERLAP, "sequential", 0, None, marks=pytest.mark.slow),
+        pytest.param(33, 0.15, "greedy", 1, None, marks=pytest.mark.slow),
         # The downstream robot busy until some of the upstream robot's cubes have passed it: it cannot
         # meet them, so it can take them in no move (an exchange offering them must not be considered).
         (34, 0.15, "greedy", 0, 2.5),
-        (35, OVERLAP, "greedy", 0, 3.0),
+        pytest.param(35, OVERLAP, "greedy", 0, 3.0, marks=pytest.mark.slow),
     ],
 )
 def test_the_climb_ends_where_no_single_move_written_out_by_hand_improves_the_plan(seed, dx, rule, on, late):

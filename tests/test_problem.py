@@ -6,12 +6,11 @@ import pytest
 from app.planning.problem import HOME, ProblemSettings
 from app.world.kinematics import Kinematics
 from app.world.timing import movej_duration
-from tests.conftest import paper_problem, random_problem
-from tests.independent import GRID_DT, arrival_order_from_geometry
+from tests.support.independent import GRID_DT, arrival_order_from_geometry
 
 
 @pytest.mark.parametrize("robot", ["arm4", "scara4", "gantry4"])
-def test_tables_agree_with_a_direct_ik_computation(robot):
+def test_tables_agree_with_a_direct_ik_computation(robot, random_problem):
     pr = random_problem(3, robot=robot)
     kin = Kinematics(pr.robot, pr.scene.robot.base_xyz, pr.scene.robot.base_yaw)  # a fresh solver
     rng = np.random.default_rng(0)
@@ -80,7 +79,9 @@ def _why_not_pickable(pr, kin, i: int, k: int) -> str | None:
 
 
 @pytest.mark.parametrize("robot, limited_by", [("arm4", "reach"), ("scara4", "fast")])
-def test_the_pickable_window_is_exactly_where_the_restated_reach_and_rate_rule_allows(robot, limited_by):
+def test_the_pickable_window_is_exactly_where_the_restated_reach_and_rate_rule_allows(
+    robot, limited_by, paper_problem
+):
     """At both ends of each cube's window, the first and last contacts pass the rule (fresh IK, rates under
     80 % of the limits) and the contacts just outside fail it, each for a stated reason. The arm4's windows
     end at its reach, the SCARA's where following the belt gets too fast: there the 0.8 share decides."""
@@ -107,7 +108,7 @@ def test_the_pickable_window_is_exactly_where_the_restated_reach_and_rate_rule_a
 
 
 @pytest.mark.parametrize("seed", [1, 2, 5])
-def test_earliest_finish_is_the_brute_force_minimum_over_contact_times(seed):
+def test_earliest_finish_is_the_brute_force_minimum_over_contact_times(seed, random_problem):
     pr = random_problem(seed)
     rng = np.random.default_rng(seed)
     for _ in range(200):
@@ -120,7 +121,7 @@ def test_earliest_finish_is_the_brute_force_minimum_over_contact_times(seed):
             assert pr.finish[i, k] == brute and pr.depart[s, i, k] >= t_free
 
 
-def test_a_population_evaluated_at_once_matches_one_by_one_decoding():
+def test_a_population_evaluated_at_once_matches_one_by_one_decoding(random_problem):
     pr = random_problem(4)
     rng = np.random.default_rng(1)
     pop = np.full((100, 9), -1)
@@ -131,7 +132,7 @@ def test_a_population_evaluated_at_once_matches_one_by_one_decoding():
     assert values.tolist() == [pr.decode(row[row >= 0]).value for row in pop]
 
 
-def test_arrival_order_on_the_paper_scene_sorts_five_cubes_from_home_first():
+def test_arrival_order_on_the_paper_scene_sorts_five_cubes_from_home_first(paper_problem):
     pr = paper_problem()
     ids = [c.id for c in pr.scene.cubes]
     arrival = [ids.index(cid) for cid in arrival_order_from_geometry(pr.scene.data)]
@@ -142,7 +143,7 @@ def test_arrival_order_on_the_paper_scene_sorts_five_cubes_from_home_first():
 
 
 @pytest.mark.parametrize("robot, dt", [("arm4", 0.1), ("scara4", 0.02), ("gantry4", 0.02)])
-def test_the_planning_grid_is_the_robots_own_and_every_contact_lies_on_it(robot, dt):
+def test_the_planning_grid_is_the_robots_own_and_every_contact_lies_on_it(robot, dt, random_problem):
     assert ProblemSettings().grid_dt is None  # None: each robot's own grid
     pr = random_problem(3, robot=robot)
     assert pr.dt == dt
@@ -153,7 +154,7 @@ def test_the_planning_grid_is_the_robots_own_and_every_contact_lies_on_it(robot,
         assert abs(pk.t_contact / dt - round(pk.t_contact / dt)) < 1e-9
 
 
-def test_a_very_late_free_time_finds_nothing_to_pick():
+def test_a_very_late_free_time_finds_nothing_to_pick(random_problem):
     pr = random_problem(2)
     n = pr.n_cubes
     finish, k = pr.earliest_finish(np.zeros(n, dtype=int), np.arange(n), np.full(n, 1e6))

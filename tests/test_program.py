@@ -6,30 +6,28 @@ import json
 import math
 from pathlib import Path
 
-import jsonschema
 import numpy as np
 import pytest
 
 from app.paths import DATA_ROOT, DEFAULT_SCENE
 from app.planning.schedule import simulate
 from app.programs.compile import compile_program
-from app.programs.format import SCHEMA_PATH, ProgramError, load_program, write_program_json, write_trajectory_csv
-from tests.conftest import paper_problem, random_problem
+from app.programs.format import ProgramError, load_program, write_program_json, write_trajectory_csv
 from tests.golden.regenerate import GOLDEN, PLANNER, arrival_order, golden_view, paper_program_dict
-from tests.independent import assert_close_to_golden
+from tests.support.independent import assert_close_to_golden
+from tests.support.schemas import check_schema, validator_for
 
 
 @pytest.fixture(scope="module")
-def paper_program():
+def paper_program(paper_problem):
     problem = paper_problem()
     return compile_program(simulate(problem, arrival_order(problem.scene)), planner=PLANNER)
 
 
 @pytest.fixture(scope="module")
 def schema_validator():
-    schema = json.loads(SCHEMA_PATH.read_text())
-    jsonschema.Draft202012Validator.check_schema(schema)
-    return jsonschema.Draft202012Validator(schema)
+    check_schema("program")
+    return validator_for("program")
 
 
 def test_the_committed_schema_is_valid_and_accepts_the_paper_program(paper_program, schema_validator):
@@ -38,7 +36,7 @@ def test_the_committed_schema_is_valid_and_accepts_the_paper_program(paper_progr
 
 
 @pytest.mark.parametrize("robot", ["arm4", "scara4", "gantry4"])
-def test_programs_of_random_orders_validate_against_the_schema(robot, schema_validator):
+def test_programs_of_random_orders_validate_against_the_schema(robot, schema_validator, random_problem):
     problem = random_problem(1, robot=robot)
     order = list(np.random.default_rng(7).permutation(problem.n_cubes))
     data = compile_program(simulate(problem, order), planner=PLANNER).to_dict()
@@ -59,7 +57,7 @@ def test_each_pick_reads_movej_wait_movel_grip_track_movel_movej_release(paper_p
     assert all(ins.tracking for ins in paper_program.instructions if ins.type == "MoveL")
 
 
-def test_grip_and_release_instructions_name_the_cube_and_bin_of_their_events(paper_program):
+def test_grip_and_release_instructions_name_the_cube_and_bin_of_their_events(paper_program, paper_problem):
     scene = paper_problem().scene
     grips = [ins for ins in paper_program.instructions if ins.type == "Grip"]
     releases = [ins for ins in paper_program.instructions if ins.type == "Release"]
@@ -115,7 +113,7 @@ def test_the_robot_record_names_a_urdf_relative_to_the_repository_root(paper_pro
     assert len(robot["joint_names"]) == len(robot["limits"]["position"]) == 4
 
 
-def test_the_summary_counts_every_material_and_says_why_cubes_were_skipped(paper_program):
+def test_the_summary_counts_every_material_and_says_why_cubes_were_skipped(paper_program, paper_problem):
     s = paper_program.summary
     scene = paper_problem().scene
     assert set(s["per_material"]) == set(scene.materials)
@@ -177,14 +175,14 @@ def test_a_write_that_fails_halfway_keeps_the_old_file_and_leaves_no_temporary(p
         ({"name": "ga", "seed": 1, "params": {"w": object()}, "plan_time_s": 0.0}, "planner.params.w"),
     ],
 )
-def test_compiling_refuses_a_planner_record_naming_the_bad_field(planner, field):
+def test_compiling_refuses_a_planner_record_naming_the_bad_field(planner, field, paper_problem):
     problem = paper_problem()
     sim = simulate(problem, ["c1"])
     with pytest.raises(ProgramError, match=field):
         compile_program(sim, planner=planner)
 
 
-def test_planner_params_from_numpy_become_plain_json():
+def test_planner_params_from_numpy_become_plain_json(paper_problem):
     problem = paper_problem()
     planner = {"name": "ga", "seed": np.int64(3), "params": {"pop": np.int32(40), "pm": np.float64(0.1)}}
     program = compile_program(simulate(problem, ["c1"]), planner={**planner, "plan_time_s": 0.5})
@@ -249,13 +247,13 @@ def test_loading_broken_json_raises_one_clear_error(tmp_path, text, needle):
         load_program(tmp_path / "nope.json")
 
 
-def test_the_paper_program_matches_the_committed_golden_file_within_tolerances():
+def test_the_paper_program_matches_the_committed_golden_file_within_tolerances(paper_problem):
     want = json.loads(GOLDEN.read_text())
     got = golden_view(paper_program_dict(paper_problem()))
     assert_close_to_golden(got, want)
 
 
-def test_a_cube_named_twice_in_the_order_is_picked_once_and_not_listed_as_skipped():
+def test_a_cube_named_twice_in_the_order_is_picked_once_and_not_listed_as_skipped(paper_problem):
     from app.verify.program import verify_program
 
     problem = paper_problem()

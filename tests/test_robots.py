@@ -110,6 +110,7 @@ def test_the_scara_standard_cycle_lands_in_the_400_mm_class_band_and_the_arm_sta
     assert standard_cycle(load_robot("arm4")).total_s["trapezoid"] > 1.5  # the paper's slow desktop arm
 
 
+@pytest.mark.slow
 def test_the_robots_command_prints_every_robot_with_its_figures_as_json():
     out = sortcell("robots", "--json")
     assert out.returncode == 0, out.stderr
@@ -141,6 +142,7 @@ def test_the_robots_command_prints_every_robot_with_its_figures_as_json():
     assert rows["arm4"]["picks_per_min"]["trapezoid"] < 20
 
 
+@pytest.mark.slow
 def test_the_robots_table_names_every_joint_with_its_units():
     from app.experiments.catalog import robot_figures
 
@@ -281,6 +283,7 @@ def test_a_program_of_a_users_robot_folder_verifies(tmp_path):
     assert any("limits.acceleration" in line for line in verify_program(data))
 
 
+@pytest.mark.slow
 def test_the_robot_option_takes_a_users_folder_relative_to_the_working_directory(tmp_path):
     _user_copy(tmp_path, "scara4", "my_scara")
     out = sortcell("simulate", "--scene", str(SCENES_DIR / "scara.json"), "--robot", "my_scara", cwd=tmp_path)
@@ -311,6 +314,7 @@ THREE_JOINT_URDF = """<?xml version="1.0"?>
 """
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "break_it, needle",
     [

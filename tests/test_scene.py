@@ -141,7 +141,7 @@ def test_a_robot_model_must_be_a_plain_folder_name(tmp_path):
 
 
 def test_a_negative_random_scene_seed_is_refused():
-    with pytest.raises(SceneError, match="--seed"):
+    with pytest.raises(SceneError, match=r"^seed must be 0 or more, got -1$"):  # the CLI says --seed
         random_scene_dict(seed=-1, n_cubes=9)
 
 

@@ -5,7 +5,6 @@ import pytest
 import yourdfpy
 
 from app.planning.schedule import simulate
-from tests.conftest import random_problem
 
 CASES = [(robot, seed) for robot in ("arm4", "scara4", "gantry4") for seed in (0, 1, 2, 3)]
 
@@ -35,7 +34,7 @@ def _random_order(problem, seed):
 
 
 @pytest.fixture(scope="module", params=CASES, ids=[f"{r}-seed{s}" for r, s in CASES])
-def sim(request):
+def sim(request, random_problem):
     robot, seed = request.param
     pr = random_problem(seed, robot=robot)
     return simulate(pr, _random_order(pr, seed))
@@ -95,7 +94,7 @@ def test_each_cube_is_gripped_once_then_released_and_the_value_adds_up(sim):
     assert times == sorted(times)
 
 
-def test_an_order_naming_a_cube_twice_skips_the_repeat():
+def test_an_order_naming_a_cube_twice_skips_the_repeat(random_problem):
     pr = random_problem(0)
     sim = simulate(pr, [0, 0, 1])
     assert [pk.cube for pk in sim.decoded.picks] == [0, 1]

@@ -71,6 +71,7 @@ def test_rows_come_in_grid_order_then_seed_and_the_results_validate(local):
     assert local["format"] == "sortcell.sweep-results/1" and local["spec"] == SPEC
 
 
+@pytest.mark.slow
 def test_ray_gives_the_same_rows_as_the_local_pool(local, ray_cluster):
     on_ray = run_sweep(_spec(), SweepOptions(engine="ray", workers=2)).results
     assert ray_cluster.is_initialized()  # the sweep joined the fixture's Ray and left it running

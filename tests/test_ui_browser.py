@@ -18,10 +18,10 @@ import pytest
 from app.paths import DEFAULT_SCENE
 from app.planning import DEFAULT_PLANNER, run_planner
 from app.planning.problem import Problem
-from app.world.scene import load_scene
-from tests.sortcell_cli import sortcell
+from app.world.scene_file import load_scene
+from tests.support.cli import sortcell
 
-pytestmark = pytest.mark.browser
+pytestmark = [pytest.mark.browser, pytest.mark.slow]
 
 CHROMIUM = Path("/usr/bin/chromium")
 REPO = Path(__file__).resolve().parent.parent

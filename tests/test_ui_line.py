@@ -38,7 +38,7 @@ from app.ui.playback import BELT, CARRIED, IN_BIN, UPSTREAM
 from app.ui.session import LINE, Session
 from app.world.motion import MOTIONS
 from app.world.robot import available_robots
-from tests.sortcell_cli import sortcell
+from tests.support.cli import sortcell
 
 # Two SCARAs on scenes/line-2.json, 15 s of feed, the fast planner; compared with the independent policy.
 LINE2 = LineSettings(
@@ -139,6 +139,7 @@ def test_one_robot_has_no_policy_to_compare_but_can_be_compared_with_nothing():
 
 
 # ------------------------------------------------------------------------------------------ the run
+@pytest.mark.slow
 def test_the_page_runs_the_line_that_sortcell_line_runs(outcome: LineOutcome, tmp_path: Path):
     out = tmp_path / "report.json"
     args = ["line", "--scene", "scenes/line-2.json", "--duration", "15", "--planner", "greedy", "--seed", "1"]
@@ -164,12 +165,14 @@ def fewer() -> LineOutcome:
     return run_line_outcome(load_line_cell(settings, scene_files()), lambda _t, _f: None, scene_files())
 
 
+@pytest.mark.slow
 def test_a_comparison_with_fewer_robots_runs_the_first_robots_on_the_same_stream(fewer: LineOutcome):
     assert fewer.other is not None
     assert [r["id"] for r in fewer.other.report["robots"]] == ["r1"]
     assert [c["id"] for c in fewer.other.report["cubes"]] == [c["id"] for c in fewer.main.report["cubes"]]
 
 
+@pytest.mark.slow
 def test_a_comparison_with_another_layout_runs_its_robots_on_the_same_belt_and_stream():
     settings = replace(LINE2, compare="layout: line-3.json", duration_s=3.0)
     result = run_line_outcome(load_line_cell(settings, scene_files()), lambda _t, _f: None, scene_files())
@@ -328,6 +331,7 @@ def test_the_hindsight_bound_is_shown_when_asked_and_bounds_the_run():
 
 
 # ------------------------------------------------------------------------------------------ downloads
+@pytest.mark.slow
 def test_the_zip_holds_each_robots_program_and_a_manifest_that_verifies(outcome: LineOutcome, tmp_path: Path):
     with zipfile.ZipFile(io.BytesIO(outcome.zip_bytes)) as z:
         assert sorted(z.namelist()) == ["cell.json", "r1.json", "r2.json"]
@@ -357,6 +361,7 @@ def test_the_kpi_csv_has_a_row_per_run_and_second_restating_the_curves(outcome: 
     assert [float(r[col]) for r in main] == list(outcome.main.curves.sorted["r1"])
 
 
+@pytest.mark.slow
 def test_the_kpi_csv_is_one_table_when_the_runs_have_different_robots(fewer: LineOutcome):
     assert fewer.other is not None
     rows = list(csv.reader(io.StringIO(series_csv([fewer.main.curves, fewer.other.curves]))))

@@ -154,6 +154,7 @@ def test_bad_values_are_refused_with_a_visible_message(planner: PlannerServer):
         close_tab(tab, page)
 
 
+@pytest.mark.slow
 def test_choosing_a_random_scene_and_another_robot_redraws_the_cell(planner: PlannerServer):
     tab, page = open_tab(planner)
     try:
@@ -187,6 +188,7 @@ def test_choosing_the_gantry_on_the_paper_cell_shows_and_loads_the_gantry_cell(p
         close_tab(tab, page)
 
 
+@pytest.mark.slow
 def test_two_tabs_work_at_once_and_a_tab_closed_mid_plan_breaks_nothing(
     planner: PlannerServer, caplog: pytest.LogCaptureFixture
 ):
@@ -389,6 +391,7 @@ def _netns_available() -> bool:
         return False
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not _netns_available(), reason="needs `unshare -rn` to bind 0.0.0.0 with no network")
 def test_serve_on_every_interface_warns_in_one_line_on_stderr_and_still_starts():
     # In a network namespace of its own the process has no interface but loopback: binding 0.0.0.0 there
@@ -447,6 +450,7 @@ def test_serve_prints_its_address_and_exits_cleanly_on_ctrl_c():
             proc.wait()
 
 
+@pytest.mark.slow
 def test_a_tab_in_line_mode_runs_the_line_while_another_tab_keeps_its_batch_cell(planner: PlannerServer):
     line_tab, line_page = open_tab(planner)
     batch_tab, batch_page = open_tab(planner)
@@ -508,6 +512,7 @@ def test_a_tab_in_line_mode_runs_the_line_while_another_tab_keeps_its_batch_cell
         close_tab(batch_tab, batch_page)
 
 
+@pytest.mark.slow
 def test_a_line_runs_status_stays_in_the_line_folder_when_the_tab_switches_to_batch(planner: PlannerServer):
     tab, page = open_line_tab(planner)
     try:

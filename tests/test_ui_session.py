@@ -433,6 +433,7 @@ def test_planning_runs_in_the_sessions_worker_with_progress():
     assert session.outcome is not None and session.clock.playing
 
 
+@pytest.mark.slow
 def test_two_sessions_plan_independently():
     a, b = Recorder(), Recorder()
     sa, sb = Session(files=scene_files(), listener=a), Session(files=scene_files(), listener=b)
@@ -628,6 +629,7 @@ def test_cancel_drops_a_plan_that_is_still_queued():
     session.close()
 
 
+@pytest.mark.slow
 def test_random_scenes_and_other_robots_load():
     cell = load_cell(SceneSettings(scene="random", scene_seed=4, n_cubes=6, robot="scara4", speed=0.04), {})
     assert len(cell.scene.cubes) == 6

@@ -10,7 +10,6 @@ import shutil
 import subprocess
 import sys
 
-import jsonschema
 import numpy as np
 import pytest
 import yourdfpy
@@ -18,11 +17,12 @@ import yourdfpy
 from app.paths import DATA_ROOT, ROBOTS_DIR
 from app.planning.schedule import simulate
 from app.programs.compile import compile_program
-from app.programs.format import SCHEMA_PATH, write_program_json
+from app.programs.format import write_program_json
 from app.verify import EXIT_INVALID, EXIT_MALFORMED, EXIT_VALID, verify_file, verify_program
 from app.verify.program import TOOL_DOWN_TOL
-from tests.conftest import ROBOTS, paper_problem, random_problem
 from tests.golden.regenerate import PLANNER, arrival_order
+from tests.support.problems import ROBOTS, paper_problem, random_problem
+from tests.support.schemas import validator_for
 
 SCENES = [(9, seed) for seed in range(6)] + [(20, seed) for seed in range(2)]
 
@@ -58,9 +58,10 @@ def _problem(robot, n_cubes, seed):
 
 @pytest.fixture(scope="module")
 def schema_validator():
-    return jsonschema.Draft202012Validator(json.loads(SCHEMA_PATH.read_text()))
+    return validator_for("program")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("robot", ROBOTS)
 @pytest.mark.parametrize("n_cubes, seed", SCENES, ids=[f"{n}cubes-seed{s}" for n, s in SCENES])
 def test_every_exported_program_verifies_on_random_scenes_for_both_robots(robot, n_cubes, seed, schema_validator):
@@ -77,6 +78,7 @@ def test_every_exported_program_verifies_on_random_scenes_for_both_robots(robot,
 PLANNER_SCENES = [("arm4", 9, 4), ("arm4", 20, 1), ("scara4", 9, 4), ("scara4", 20, 1)]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "robot, n_cubes, seed", PLANNER_SCENES, ids=[f"{r}-{n}cubes-seed{s}" for r, n, s in PLANNER_SCENES]
 )
@@ -382,6 +384,7 @@ def _ten_times_faster(data):
     lim["acceleration"] = [a * 10 for a in lim["acceleration"]]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("how", ["absolute-copy", "relative-copy", "dotdot-to-another-model"])
 def test_verify_exits_2_when_the_program_brings_its_own_urdf(paper_program, tmp_path, how):
     data = copy.deepcopy(paper_program)
@@ -401,6 +404,7 @@ def test_verify_accepts_any_spelling_of_the_models_own_urdf(paper_program, urdf)
     assert verify_program(data) == []
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("model", ["../robots/arm4", "arm4/", "./arm4", "arm 4", "arm4\n", "ur5", "scenes"])
 def test_verify_exits_2_on_a_robot_model_that_is_not_a_robot_folder(paper_program, tmp_path, model):
     data = copy.deepcopy(paper_program)
@@ -624,6 +628,7 @@ def test_a_program_verifies_against_the_scene_file_it_was_planned_for(paper_prog
     assert verify_file(prog, scene=DATA_ROOT / "scenes" / "paper.json") == (EXIT_VALID, [])
 
 
+@pytest.mark.slow
 def test_a_program_planned_for_another_robot_model_still_matches_the_scene_file(tmp_path):
     from app.planning.problem import Problem
     from app.world.scene_file import load_scene
@@ -635,6 +640,7 @@ def test_a_program_planned_for_another_robot_model_still_matches_the_scene_file(
     assert verify_file(_write(tmp_path, data), scene=DATA_ROOT / "scenes" / "paper.json") == (EXIT_VALID, [])
 
 
+@pytest.mark.slow
 def test_a_program_whose_scene_raises_wood_to_20_is_self_consistent_but_not_the_real_scene(
     paper_program, tmp_path
 ):
@@ -682,6 +688,7 @@ SCENE_DIFFERENCES = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("what", SCENE_DIFFERENCES)
 def test_verify_names_the_first_difference_between_the_programs_scene_and_the_real_one(
     paper_program, tmp_path, what
@@ -703,6 +710,7 @@ def test_the_real_scene_may_differ_by_less_than_a_nanometre_but_not_by_two(paper
     assert code == EXIT_INVALID and lines[0].startswith("scene: conveyor.speed: 0.03 in the program, 0.030000002")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize(
     "text, needle",
     [
@@ -732,6 +740,7 @@ def test_a_broken_scene_file_is_exit_2_with_one_line_naming_it(paper_program, tm
     assert len(lines) == 1 and lines[0].startswith(f"{scene}: ") and needle in lines[0], lines
 
 
+@pytest.mark.slow
 def test_sortcell_verify_takes_the_scene_flag(paper_program, tmp_path, capsys):
     from app.cli.main import main
 
@@ -1036,6 +1045,7 @@ TOLERANCES = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", TOLERANCES)
 def test_a_tamper_just_past_a_tolerance_is_caught_and_one_just_inside_is_not(paper_program, name):
     past, inside, needle = TOLERANCES[name]

@@ -181,6 +181,7 @@ def test_each_programs_scene_is_the_projection_of_the_cells_scene_for_its_robot(
     assert check_cell_programs(scene, programs) == ["r1: scene: robot.id is 'r2', not 'r1'"]
 
 
+@pytest.mark.slow
 def test_the_cli_verifies_a_cell_manifest_and_exits_1_when_tampered(tmp_path):
     path = write_run(tmp_path)
 
@@ -245,6 +246,7 @@ def test_an_approach_onto_a_cube_is_refused_from_the_moment_another_robot_grippe
         assert any(x.startswith("cell: c2 is gripped by r1 at ") for x in lines)
 
 
+@pytest.mark.slow
 def test_a_summary_or_total_that_does_not_add_up_fails(tmp_path):
     programs = cell_programs()
     value_r1 = programs["r1"]["summary"]["total_value"]
@@ -443,6 +445,7 @@ def test_check_cell_programs_wants_a_program_for_every_robot_of_the_scene():
         check_cell_programs(cell_scene(), programs)
 
 
+@pytest.mark.slow
 def test_the_cell_checks_import_nothing_of_the_planner_nor_its_model_of_the_world():
     forbidden = (
         "placo",

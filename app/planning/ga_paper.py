@@ -34,7 +34,7 @@ class GAPaperOptions(GAParams):
     patience: int = 80
 
 
-def _pad(chromosomes: list[np.ndarray], n: int) -> np.ndarray:
+def pad(chromosomes: list[np.ndarray], n: int) -> np.ndarray:
     out = np.full((len(chromosomes), n), -1, dtype=int)
     for r, c in enumerate(chromosomes):
         out[r, : len(c)] = c
@@ -48,7 +48,7 @@ def ga_paper(
     rng = np.random.default_rng(options.seed)
     n = problem.n_cubes
     pop = [random_chromosome(n, rng) for _ in range(options.population)]
-    fit = problem.evaluate(_pad(pop, n))
+    fit = problem.evaluate(pad(pop, n))
     b = int(np.argmax(fit))
     best, best_fit = pop[b].copy(), float(fit[b])
     history: list[float] = []
@@ -62,7 +62,7 @@ def ga_paper(
         else:
             c1, c2 = pop[i1].copy(), pop[i2].copy()
         children = [paper_mutation(c, n, rng) if rng.random() < options.mutation_rate else c for c in (c1, c2)]
-        child_fit = problem.evaluate(_pad(children, n))
+        child_fit = problem.evaluate(pad(children, n))
         worst = np.argsort(fit, kind="stable")[:2]
         for slot, child, f in zip(worst, children, child_fit, strict=True):
             pop[slot], fit[slot] = child, f

@@ -267,11 +267,11 @@ class Playback:
         rest = t >= self._t_land
         state[carried], state[falling], state[rest] = CARRIED, FALLING, IN_BIN
         p[rest], wxyz[rest] = self._slot[rest], self._wxyz_rest[rest]
-        for i in np.flatnonzero(carried):
+        for i in np.flatnonzero(carried).tolist():  # plain ints: the cubes' dicts are keyed by int
             track = self.tracks[self._carrier[i]]
             p[i] = self._carried_position(i, t)
             wxyz[i] = wxyz_from_matrix(track.R_tool[track.index(t)] @ self._R_grip[i].T)
-        for i in np.flatnonzero(falling):
+        for i in np.flatnonzero(falling).tolist():
             c = self.carries[i]
             wxyz[i] = self._wxyz_rest[i]
             tau = t - c.t_release

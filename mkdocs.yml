@@ -36,6 +36,8 @@ nav:
       - Robots: robots.md
       - Motion and timing: motion.md
       - Verification: verification.md
+      - RAPID post: post-rapid.md
+      - G-code post: post-gcode.md
       - Benchmarks: benchmarks.md
   - Inside:
       - Architecture: architecture.md

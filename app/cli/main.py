@@ -16,7 +16,7 @@ import sys
 from collections.abc import Callable, Collection, Sequence
 from dataclasses import dataclass
 
-from app.cli import batch, experiments, line, serve
+from app.cli import batch, experiments, line, post, serve
 from app.errors import SortCellError
 
 EXIT_BAD_INPUT = 2
@@ -35,6 +35,7 @@ FLAG_OF = {
     "json_path": "--json",
     "kpi": "--plot-kpi",
     "axis": "--plot-axis",
+    "target": "--target",
 }
 
 DESCRIPTION = """\
@@ -73,6 +74,11 @@ COMMANDS = (
         "verify",
         "replay a robot program (or a cell's programs) independently and check it",
         batch.verify_arguments,
+    ),
+    Command(
+        "post",
+        "a verified program (or a cell's programs) for a controller: ABB RAPID or G-code",
+        post.post_arguments,
     ),
     Command(
         "compare",

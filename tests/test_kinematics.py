@@ -230,3 +230,13 @@ def test_two_threads_solving_at_once_get_the_answers_of_one_and_keep_the_memos_c
     held = sum(q.nbytes for _, q in kinematics._PATH_MEMO.values())
     assert held == kinematics._path_memo_bytes <= 20_000
     assert len(kinematics._IK_MEMO) <= 300
+
+
+def test_clearing_the_memos_forgets_every_target_and_path(monkeypatch):
+    kinematics = _fresh_memos(monkeypatch)
+    kin = Kinematics(load_robot("scara4"), np.zeros(3), 0.0)
+    kin.ik_along(_line_through_reach(np.zeros(3), 0.0, n=100), 50)
+    kin.ik(np.array([0.25, 0.1, 0.05]))
+    assert kinematics._PATH_MEMO and kinematics._IK_MEMO and kinematics._path_memo_bytes > 0
+    kinematics.clear_memos()
+    assert not kinematics._PATH_MEMO and not kinematics._IK_MEMO and kinematics._path_memo_bytes == 0

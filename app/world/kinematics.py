@@ -2,7 +2,10 @@
 
 This is the only module that imports placo. IK works in the robot's base frame; callers pass world-frame
 targets and the robot's placement in the world. FK uses a different library on purpose: it is the
-independent check of everything the IK produced.
+independent check of everything the IK produced. A robot whose robot.json names a closed form
+(app.world.closed_form) walks whole paths (`ik_along`) with it: the joints placo's walk finds, at a tenth
+to a fiftieth of the time a path. Single targets (`ik`: the pick and place waypoints of a program) stay
+placo's.
 """
 
 from __future__ import annotations
@@ -13,6 +16,7 @@ from collections import OrderedDict
 
 import numpy as np
 
+from app.world.closed_form import ChainFK, StructureMismatch, closed_form_solver, walk
 from app.world.frames import T_world_base_from
 from app.world.robot import Robot
 
@@ -43,6 +47,15 @@ _path_memo_bytes = 0
 _MEMO_LOCK = threading.Lock()
 
 
+def clear_memos() -> None:
+    """Forget every solved target and walked path, of every robot (a benchmark times solves from cold)."""
+    global _path_memo_bytes
+    with _MEMO_LOCK:
+        _IK_MEMO.clear()
+        _PATH_MEMO.clear()
+        _path_memo_bytes = 0
+
+
 class Kinematics:
     """IK and FK of one robot at one placement. Holds solver state, so use one instance per thread."""
 
@@ -66,10 +79,20 @@ class Kinematics:
         )
         self._axis_task.configure("tool_down", "soft", 1.0)
 
-        self._model_key = (str(robot.directory), robot.name, robot.kinematic_type)
+        self._model_key = (str(robot.directory), robot.name, robot.kinematic_type, robot.ik)
         self._urdf = yourdfpy.URDF.load(str(robot.urdf_path), load_meshes=False, build_collision_scene_graph=False)
         if robot.kinematic_type == "cartesian":
             self._cartesian_seed_map()
+        # checked when the robot loaded: a mismatch here is a Robot built by hand, and fails loudly
+        self._closed = (
+            None
+            if robot.ik == "placo"
+            else closed_form_solver(robot.ik, self._urdf, robot.tool_frame, robot.joint_names)
+        )
+        try:
+            self._chain_fk: ChainFK | None = ChainFK(self._urdf, robot.joint_names, self._link_frames())
+        except StructureMismatch:  # a joint numpy FK does not model (mimic, floating): placo's FK
+            self._chain_fk = None
 
     # ----------------------------------------------------------------------------------------- IK
     def ik(self, p_world_tool: np.ndarray, q_seed: np.ndarray | None = None) -> np.ndarray | None:
@@ -104,7 +127,7 @@ class Kinematics:
     def _ik_base(self, p_base: np.ndarray, q_seed: np.ndarray | None) -> np.ndarray | None:
         if self.robot.kinematic_type == "cartesian":
             # The geometric seed is the exact answer: one placo step confirms it (a warm start takes more).
-            seed = self._geometric_seeds(p_base)[0]
+            seed = self.geometric_seeds(p_base)[0]
             if q_seed is not None:
                 seed[3] = float(np.asarray(q_seed, dtype=float)[3])
             tol = 1e-9
@@ -117,7 +140,7 @@ class Kinematics:
                 return q
         reference = self.robot.home_q if q_seed is None else np.asarray(q_seed, dtype=float)
         best, best_dist = None, math.inf
-        for seed in self._geometric_seeds(p_base):
+        for seed in self.geometric_seeds(p_base):
             q = self._solve_from(seed, p_base)
             if q is not None:
                 dist = float(np.linalg.norm(q - reference))
@@ -125,7 +148,7 @@ class Kinematics:
                     best, best_dist = q, dist
         return best
 
-    def _geometric_seeds(self, p_base: np.ndarray) -> list[np.ndarray]:
+    def geometric_seeds(self, p_base: np.ndarray) -> list[np.ndarray]:
         """Starting joint vectors near the right answer: base yaw toward the target, both elbow branches."""
         yaw = math.atan2(p_base[1], p_base[0])
         home = self.robot.home_q
@@ -196,14 +219,16 @@ class Kinematics:
         Returns (K, 4) joints, NaN outside the reachable run around k_start (all NaN when nothing around
         it is reachable). The reachable set along a straight line through the workspace is one interval;
         the walk finds it with one failure per end. A path walked before (same model, same targets in the
-        base frame, same start) is answered from memory: every IK of its walk would be a memo hit.
+        base frame, same start) is answered from memory: every IK of its walk would be a memo hit. A robot
+        with a closed form walks in one vectorised pass (app.world.closed_form.walk): the joints placo's walk
+        finds, placo answering only the few points near a singular boundary or just past a limit.
         """
         global _path_memo_bytes
         points = np.asarray(p_world_tool, dtype=float)
         if points.ndim != 2 or points.shape[1] != 3 or not 0 <= k_start < len(points):
             raise ValueError(f"points must be (K, 3) with 0 <= k_start < K, got {points.shape} and {k_start}")
-        p_base = ((points - self._p_world_base) @ self._R_base_world.T).round(9)
-        key = (self._model_key, k_start, p_base.tobytes())
+        p_base_exact = (points - self._p_world_base) @ self._R_base_world.T
+        key = (self._model_key, k_start, p_base_exact.round(9).tobytes())
         q = np.full((len(points), 4), np.nan)
         with _MEMO_LOCK:
             hit = _PATH_MEMO.get(key)
@@ -213,7 +238,22 @@ class Kinematics:
             first, q_reach = hit
             q[first : first + len(q_reach)] = q_reach
             return q
-        first, last = self._walk(points, k_start, q)
+        if self._closed is None:
+            first, last = self._walk(points, k_start, q)
+        else:
+            if not np.isfinite(points).all():
+                raise ValueError(f"p_world_tool must be finite numbers, got {points!r}")
+            home, lower, upper = self.robot.home_q, self.robot.q_lower, self.robot.q_upper
+            q[:], first, last = walk(
+                self._closed,
+                p_base_exact,
+                k_start,
+                home,
+                lower,
+                upper,
+                lambda k, seed: self.ik(points[k], seed),
+                lambda k: self.geometric_seeds(p_base_exact[k]),
+            )
         q_reach = q[first : last + 1].copy()
         with _MEMO_LOCK:
             # Another thread may have walked the same path meanwhile: its joints leave the count first.
@@ -285,12 +325,16 @@ class Kinematics:
         return np.array([self.fk(q)[:3, 3] for q in qs]).reshape(len(qs), 3)
 
     def arm_points(self, qs: np.ndarray) -> np.ndarray:
-        """(N, L, 3) m world origins of every link and the tool for joint vectors (N, 4), by placo.
+        """(N, L, 3) m world origins of every link and the tool for joint vectors (N, 4).
 
         For the planner's own geometry (where an arm sweeps: the line's shared zones), so it is fast
-        (placo, about 20 us a pose); yourdfpy's `fk` stays the independent check of the IK.
+        (numpy over every pose at once; placo, about 20 us a pose, for a URDF numpy does not model);
+        yourdfpy's `fk` stays the independent check of the IK.
         """
         qs = np.atleast_2d(np.asarray(qs, dtype=float))
+        if self._chain_fk is not None:  # the URDF's transforms in numpy, every pose at once
+            out = self._chain_fk.origins(qs)
+            return out @ self.T_world_base[:3, :3].T + self._p_world_base
         frames = self._link_frames()
         out = np.empty((len(qs), len(frames), 3))
         for n, q in enumerate(qs):

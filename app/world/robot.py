@@ -1,4 +1,8 @@
-"""Robot models: a URDF (parsed with yourdfpy) plus robot.json (tool frame, home pose, limits, dwell times)."""
+"""Robot models: a URDF (parsed with yourdfpy) plus robot.json (tool frame, home pose, limits, dwell times).
+
+robot.json's "ik" names the solver of whole-path IK: a closed form of app.world.closed_form, whose fit to
+the URDF's joints and axes is checked here when the robot loads, or "placo" (the default) for any arm.
+"""
 
 from __future__ import annotations
 
@@ -13,6 +17,7 @@ import numpy as np
 from app.errors import RobotError
 from app.io.strict_json import read_json, shown
 from app.paths import ROBOTS_DIR
+from app.world.closed_form import IK_SOLVERS, StructureMismatch, closed_form_solver
 from app.world.motion import MOTIONS
 
 KINEMATIC_TYPES = ("articulated", "scara", "cartesian")
@@ -52,6 +57,8 @@ class Robot:
     drop_clearance: float
     motion: str = "trapezoid"  # default motion profile (robot.json "motion"): "trapezoid" or "jerk"
     jerk_limits: np.ndarray | None = None  # (4,) rad/s^3 or m/s^3 (robot.json "jerk_limits"); needed for "jerk"
+    # IK along whole paths (robot.json "ik"): a closed form of app.world.closed_form, or "placo" for any arm
+    ik: str = "placo"
 
     def within_limits(self, q: np.ndarray, tol: float = 1e-9) -> bool:
         """True when every joint of `q` (..., 4) lies inside its position limits."""
@@ -186,6 +193,14 @@ def load_robot(name: str, robots_dir: Path = ROBOTS_DIR, *, relative_to: Path | 
         raise RobotError(
             f"{where}: kinematic_type: must be one of {', '.join(KINEMATIC_TYPES)}, got {shown(kinematic_type)}"
         )
+    ik = spec.get("ik", "placo")
+    if ik not in IK_SOLVERS:
+        raise RobotError(f"{where}: ik: must be one of {', '.join(IK_SOLVERS)}, got {shown(ik)}")
+    if ik != "placo":
+        try:
+            closed_form_solver(ik, urdf, tool_frame, names)
+        except StructureMismatch as exc:
+            raise RobotError(f"{where}: ik: {shown(ik)} does not fit {urdf_path.name}: {exc}") from None
     acc = _joint_vector(spec, "acceleration_limits", where, lower=0.0, upper=MAX_ACCELERATION)
     home = _joint_vector(spec, "home_q", where, lower=-MAX_POSITION, upper=MAX_POSITION)
     motion = spec.get("motion", MOTIONS[0])
@@ -214,6 +229,7 @@ def load_robot(name: str, robots_dir: Path = ROBOTS_DIR, *, relative_to: Path | 
         drop_clearance=_positive(spec, "drop_clearance", where, upper=MAX_LENGTH),
         motion=motion,
         jerk_limits=jerk,
+        ik=ik,
     )
     if not robot.within_limits(home):
         raise RobotError(f"{where}: home_q: outside the joint limits")

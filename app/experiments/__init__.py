@@ -6,8 +6,9 @@ importing a submodule (the command line's `sweep --help`) does not load the plan
 
 from __future__ import annotations
 
-from importlib import import_module
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from app.io.lazy import lazy_exports
 
 if TYPE_CHECKING:
     from app.experiments.catalog import RobotFigures as RobotFigures
@@ -45,10 +46,4 @@ _WHERE = {
     "load_spec": "sweep",
     "run_sweep": "sweep",
 }
-__all__ = sorted(_WHERE)
-
-
-def __getattr__(name: str) -> Any:
-    if name not in _WHERE:
-        raise AttributeError(f"module 'app.experiments' has no attribute {name!r}")
-    return getattr(import_module(f"app.experiments.{_WHERE[name]}"), name)
+__getattr__, __all__ = lazy_exports("app.experiments", _WHERE)

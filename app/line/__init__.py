@@ -5,8 +5,9 @@ It builds on planning (one decision problem per robot) and the program compiler.
 
 from __future__ import annotations
 
-from importlib import import_module
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from app.io.lazy import lazy_exports
 
 if TYPE_CHECKING:
     from app.line.curves import KpiCurves as KpiCurves
@@ -80,10 +81,4 @@ _WHERE = {
     "report_schema_error": "report",
     "summary_table": "report",
 }
-__all__ = sorted(_WHERE)
-
-
-def __getattr__(name: str) -> Any:
-    if name not in _WHERE:
-        raise AttributeError(f"module 'app.line' has no attribute {name!r}")
-    return getattr(import_module(f"app.line.{_WHERE[name]}"), name)
+__getattr__, __all__ = lazy_exports("app.line", _WHERE)

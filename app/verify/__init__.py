@@ -5,8 +5,9 @@ It shares only the file formats (`app.programs.format`, the JSON Schemas) and `a
 
 from __future__ import annotations
 
-import importlib
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
+
+from app.io.lazy import lazy_exports
 
 if TYPE_CHECKING:
     from app.verify.cell import CELL_SCHEMA as CELL_SCHEMA
@@ -27,25 +28,19 @@ if TYPE_CHECKING:
 # Public name -> the module that defines it. Loaded on first use: the verifier brings yourdfpy and coal,
 # which `import app.verify` alone must not pay for.
 _HOME = {
-    "CELL_SCHEMA": "app.verify.cell",
-    "CLEARANCE_M": "app.verify.cell",
-    "CellError": "app.verify.cell",
-    "check_cell_programs": "app.verify.cell",
-    "is_cell_manifest": "app.verify.cell",
-    "projection": "app.verify.cell",
-    "DistanceError": "app.verify.distance",
-    "EXIT_INVALID": "app.verify.files",
-    "EXIT_MALFORMED": "app.verify.files",
-    "EXIT_VALID": "app.verify.files",
-    "UsageError": "app.verify.files",
-    "verify_cell_file": "app.verify.files",
-    "verify_file": "app.verify.files",
-    "verify_program": "app.verify.program",
+    "CELL_SCHEMA": "cell",
+    "CLEARANCE_M": "cell",
+    "CellError": "cell",
+    "check_cell_programs": "cell",
+    "is_cell_manifest": "cell",
+    "projection": "cell",
+    "DistanceError": "distance",
+    "EXIT_INVALID": "files",
+    "EXIT_MALFORMED": "files",
+    "EXIT_VALID": "files",
+    "UsageError": "files",
+    "verify_cell_file": "files",
+    "verify_file": "files",
+    "verify_program": "program",
 }
-__all__ = sorted(_HOME)
-
-
-def __getattr__(name: str) -> Any:
-    if name not in _HOME:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    return getattr(importlib.import_module(_HOME[name]), name)
+__getattr__, __all__ = lazy_exports("app.verify", _HOME)

@@ -11,7 +11,9 @@ Measured side by side in one process (the machine is shared; these are not tests
 3. online / hindsight value of every planner over finite streams of 40 cubes (goal >= 0.97 for ga): the
    hindsight optimum (every cube known at t = 0, exact) is solved once per stream;
 4. the GA's ratio to exact from arbitrary start states (a random source and free time) over 20 known
-   cubes of fresh streams (seeds from 50,000: not the ones the GA was tuned on; goal >= 0.995).
+   cubes of fresh streams (seeds from 50,000: not the ones the GA was tuned on; goal >= 0.995), with the
+   default settings (a batch plan's) and the line's replan preset (app.planning.ga.LINE_OPTIONS).
+The line replans a single robot's ga with that preset, so sections 1-3 measure it.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ import argparse
 import copy
 import json
 import time
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -30,6 +33,7 @@ from app.line.engine import run_line
 from app.line.hindsight import hindsight_value
 from app.paths import SCENES_DIR
 from app.planning import DEFAULT_PLANNER, PLANNER_NAMES, PlannerError, run_planner
+from app.planning.ga import LINE_OPTIONS, ga
 from app.planning.problem import Problem, Start
 from app.world.feed import detect_time, stream
 from app.world.scene import Scene
@@ -146,7 +150,9 @@ def ga_vs_exact(n_states: int, n_cubes: int, seed0: int, per_stream: int = 10) -
     scene = _scene()
     rng = np.random.default_rng(seed0)
     ratios: list[float] = []
+    line_ratios: list[float] = []
     ga_ms: list[float] = []
+    line_ms: list[float] = []
     exact_ms: list[float] = []
     skipped = 0
     n_streams = -(-n_states // per_stream)
@@ -165,16 +171,23 @@ def ga_vs_exact(n_states: int, n_cubes: int, seed0: int, per_stream: int = 10) -
                 t0 = time.perf_counter()
                 best = run_planner(view, "exact").value
                 t1 = time.perf_counter()
-                got = run_planner(view, "ga", seed=int(rng.integers(0, 2**31))).value
+                seed = int(rng.integers(0, 2**31))
+                got = run_planner(view, "ga", seed=seed).value
                 t2 = time.perf_counter()
+                line_order, _ = ga(view, replace(LINE_OPTIONS, seed=seed))
+                line_got = view.decode(line_order).value
+                t3 = time.perf_counter()
                 exact_ms.append((t1 - t0) * 1e3)
                 ga_ms.append((t2 - t1) * 1e3)
+                line_ms.append((t3 - t2) * 1e3)
                 if best > 0:
                     ratios.append(got / best)
+                    line_ratios.append(line_got / best)
                 else:
                     skipped += 1
                 bar.update()
     r = np.asarray(ratios)
+    lr = np.asarray(line_ratios)
     return {
         "states": len(ratios) + skipped,
         "cubes": n_cubes,
@@ -183,6 +196,10 @@ def ga_vs_exact(n_states: int, n_cubes: int, seed0: int, per_stream: int = 10) -
         "min_ratio": float(r.min()),
         "share_optimal": float(np.mean(r >= 1 - 1e-12)),
         "ga_median_ms": _pct(ga_ms, 50),
+        "line_mean_ratio": float(lr.mean()),
+        "line_min_ratio": float(lr.min()),
+        "line_share_optimal": float(np.mean(lr >= 1 - 1e-12)),
+        "line_median_ms": _pct(line_ms, 50),
         "exact_median_ms": _pct(exact_ms, 50),
     }
 
@@ -264,6 +281,10 @@ def main() -> None:
         f"mean ratio {e['mean_ratio']:.4f}, min {e['min_ratio']:.4f}, optimal {e['share_optimal'] * 100:.1f}%; "
         f"median plan time ga {e['ga_median_ms']:.1f} ms, exact {e['exact_median_ms']:.1f} ms; "
         f"{_ok(e['mean_ratio'] >= GOALS['ga_exact'])} (>= {GOALS['ga_exact']:g})"
+    )
+    print(
+        f"line preset: mean ratio {e['line_mean_ratio']:.4f}, min {e['line_min_ratio']:.4f}, optimal "
+        f"{e['line_share_optimal'] * 100:.1f}%; median plan time {e['line_median_ms']:.1f} ms"
     )
     out["wall_s"] = time.perf_counter() - t_all
     print(f"\nwhole benchmark: {out['wall_s']:.0f} s")

@@ -4,13 +4,14 @@ Run: .venv/bin/python benchmarks/bench_line_cell.py [--streams 50] [--count 40] 
 
 Measured side by side in one process (the machine is shared; these are not tests):
 1. coordinated / independent / zones value on `--streams` dense streams of scenes/line-2.json (two scara4,
-   3 cubes/s, `--count` cubes each, seeds 0..): goal coordinated >= 1.02 x independent on average;
+   3 cubes/s, `--count` cubes each, seeds 0..): goal coordinated >= 1.04 x independent on average;
 2. replan wall times of the coordinated policy with two robots and about 40 known cubes (line-2 with the
    feed at 8 cubes/s and the camera at the belt start, so that about 40 are known at once): goal p99 <= 50 ms;
 3. simulated / wall time of a 120 s run of line-2 under each policy: goal >= 20x;
 4. coordinated and independent against the exact cell yardstick (every cube known at t = 0, both robots,
    app.planning.cell.solve_cell_exact) on `--small` streams of 10 cubes.
-Every policy plans with the line's default planner (ga) for each robot under independent and zones.
+Every policy plans with the line's default planner (ga, its line preset app.planning.ga.LINE_OPTIONS) for each
+robot under independent and zones.
 """
 
 from __future__ import annotations
@@ -34,7 +35,7 @@ from app.world.scene import Scene
 from app.world.scene_file import scene_from_dict
 
 LINE2 = json.loads((SCENES_DIR / "line-2.json").read_text())
-GOALS = {"gain": 1.02, "p99_40": 50.0, "speed": 20.0}
+GOALS = {"gain": 1.04, "p99_40": 50.0, "speed": 20.0}
 
 
 def _scene(rate: float | None = None, camera_m: float | None = None) -> Scene:

@@ -13,6 +13,7 @@ from app.planning import PLANNER_NAMES, PlannerError, run_planner
 from app.planning.exact import ExactOptions, solve_exact
 from app.planning.ga_paper import GAPaperOptions
 from app.planning.operators import (
+    first_distinct,
     insert_mutation,
     neighbourhood_maps,
     order_crossover,
@@ -244,6 +245,42 @@ def test_the_neighbourhood_holds_every_insert_and_swap_exactly_once(n):
         expected |= {tuple(moved), tuple(swapped)}
     expected.discard(tuple(base))
     assert {tuple(m) for m in maps.tolist()} == expected
+
+
+@pytest.mark.parametrize("n, window", [(5, 1), (9, 2), (9, 3), (14, 4), (9, 8), (9, 20)])
+def test_a_windowed_neighbourhood_holds_the_moves_within_it_and_every_move_to_the_end_in_the_same_order(n, window):
+    every = neighbourhood_maps(n)
+    base = list(range(n))
+
+    def within(m: tuple[int, ...]) -> bool:
+        moved = [p for p in range(n) if m[p] != p]
+        to_end = m[-1] == moved[0] and list(m[moved[0] : -1]) == base[moved[0] + 1 :]
+        return moved[-1] - moved[0] <= window or to_end
+
+    expected = [tuple(m) for m in every.tolist() if within(tuple(m))]
+    assert [tuple(m) for m in neighbourhood_maps(n, window).tolist()] == expected
+    if window >= n - 1:
+        assert len(expected) == len(every)
+
+
+def test_first_distinct_is_numpys_unique_rows_first_occurrences():
+    rng = np.random.default_rng(0)
+    rows = rng.integers(0, 3, size=(60, 4))
+    assert first_distinct(rows).tolist() == np.unique(rows, axis=0, return_index=True)[1].tolist()
+
+
+def test_the_line_preset_of_our_ga_plans_a_view_and_leaves_a_batch_plan_as_it_was(random_problem):
+    from dataclasses import replace
+
+    from app.planning.ga import LINE_OPTIONS, GAOptions, ga
+
+    pr = random_problem(2, n_cubes=20)
+    order, _ = ga(pr, replace(LINE_OPTIONS, seed=3))
+    assert sorted(order) == list(range(20)) and pr.decode(order).value > 0
+    assert "window" not in GAOptions().params() and GAOptions(window=4).params()["window"] == 4
+    for bad in (0, -1, 1.5):
+        with pytest.raises(PlannerError, match="window must be a whole number from 1"):
+            GAOptions(window=bad)
 
 
 @pytest.mark.parametrize("n_cubes", slow_except([1, 2, 3, 4, 5], [1, 2]))

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from app.planning.operators import neighbourhood_maps
 from app.planning.problem import HOME, ProblemSettings
 from app.world.kinematics import Kinematics
 from app.world.timing import movej_duration
@@ -130,6 +131,38 @@ def test_a_population_evaluated_at_once_matches_one_by_one_decoding(random_probl
         pop[j, :n] = rng.permutation(9)[:n]
     values = pr.evaluate(pop)
     assert values.tolist() == [pr.decode(row[row >= 0]).value for row in pop]
+
+
+@pytest.mark.parametrize("seed", [1, 2])
+def test_one_query_and_one_plan_in_plain_python_agree_bit_for_bit_with_the_vectorised_ones(seed, random_problem):
+    pr = random_problem(seed, n_cubes=12)
+    rng = np.random.default_rng(seed)
+    for _ in range(300):
+        s, i = int(rng.integers(len(pr.q_sources))), int(rng.integers(pr.n_cubes))
+        # Free times on departures and finishes too: where the row keys' rounding could matter.
+        near = [*pr.depart[s, i][pr.valid[i]][:3], *pr.finish[i][pr.valid[i]][:3]]
+        t_free = float(rng.choice([rng.uniform(0, 25), *near]))
+        finish, k = pr.earliest_finish(np.array(s), np.array(i), np.array(t_free))
+        assert pr.earliest_finish_one(s, i, t_free) == (float(finish), int(k))
+    pop = np.array([rng.permutation(pr.n_cubes) for _ in range(40)])
+    pop[rng.random(pop.shape) < 0.2] = -1
+    value, end = pr.evaluate_with_end_time(pop)
+    for j in range(len(pop)):
+        one_value, one_end = pr.evaluate_with_end_time(pop[j : j + 1])
+        assert (one_value[0], one_end[0]) == (value[j], end[j])
+
+
+@pytest.mark.parametrize("padded", [False, True])
+def test_plans_evaluated_from_their_first_change_of_a_base_plan_match_a_whole_evaluation(padded, random_problem):
+    pr = random_problem(3, n_cubes=12)
+    rng = np.random.default_rng(4)
+    base = rng.permutation(pr.n_cubes)
+    if padded:
+        base[-3:] = -1
+    orders = np.vstack([base[neighbourhood_maps(pr.n_cubes)], base[None, :]])  # the base itself too
+    value, end = pr.evaluate_with_end_time(orders)
+    moved_value, moved_end = pr.evaluate_moves(base, orders)
+    assert moved_value.tobytes() == value.tobytes() and moved_end.tobytes() == end.tobytes()
 
 
 def test_arrival_order_on_the_paper_scene_sorts_five_cubes_from_home_first(paper_problem):

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from collections.abc import Sequence, Set
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import ClassVar, Protocol
 
 from app.planning import PlannerError, run_planner
@@ -161,16 +161,22 @@ def material_split(scene: Scene) -> tuple[frozenset[str], ...]:
 
 
 def plan_alone(view: Problem, planner: str, seed: int) -> Decision:
-    """The free robot's own planner on its view; exact past its budget falls back to ga."""
-    try:
-        result = run_planner(view, planner, seed=seed)
-        fallback = False
-    except PlannerError:
-        if planner != "exact":
-            raise
-        result, fallback = run_planner(view, "ga", seed=seed), True
-    pick = result.decoded.picks[0] if result.decoded.picks else None
-    return Decision(pick=pick, view=view, fallback=fallback)
+    """The free robot's own planner on its view; exact past its budget falls back to ga. The ga plans with
+    the line's preset (app.planning.ga.LINE_OPTIONS: a search sized for a replan's budget)."""
+    fallback = False
+    if planner != "ga":
+        try:
+            picks = run_planner(view, planner, seed=seed).decoded.picks
+        except PlannerError:
+            if planner != "exact":
+                raise
+            fallback = True
+    if planner == "ga" or fallback:
+        from app.planning.ga import LINE_OPTIONS, ga
+
+        order, _ = ga(view, replace(LINE_OPTIONS, seed=seed))
+        picks = view.decode(order).picks
+    return Decision(pick=picks[0] if picks else None, view=view, fallback=fallback)
 
 
 def plan_together(views: Sequence[Problem], robot: int, seed: int) -> Decision:

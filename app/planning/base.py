@@ -63,8 +63,8 @@ class GAParams:
         check_int("seed", self.seed, 0, 2**63 - 1)
 
     def params(self) -> dict[str, Any]:
-        """The settings without the seed, as plain values."""
-        return {k: v for k, v in asdict(self).items() if k != "seed"}
+        """The settings without the seed, as plain values; a setting left at None (not used) is left out."""
+        return {k: v for k, v in asdict(self).items() if k != "seed" and v is not None}
 
 
 def arrival_order(problem: Problem) -> list[int]:

@@ -4,8 +4,9 @@ Why permutations: decoding skips cubes that can no longer be met, and a cube at 
 can only add value, so every variable-length plan is the prefix of some permutation that decodes to at
 least its value. Fixed length makes order crossover (OX) and insert/swap mutations exact and cheap.
 What makes it fast: the whole population, and the whole insert-and-swap neighbourhood of the best
-plan, are each evaluated in one vectorised call on the precomputed tables; ties in value go to the
-plan that frees the arm earliest, which keeps the search moving across plateaus of equal value.
+plan, are each evaluated in one vectorised call on the precomputed tables (a neighbour from its first
+changed place on); ties in value go to the plan that frees the arm earliest, which keeps the search
+moving across plateaus of equal value. A line replans with a smaller search (`LINE_OPTIONS`).
 """
 
 from __future__ import annotations
@@ -16,7 +17,14 @@ import numpy as np
 
 from app.planning.base import GAParams, Progress, check_int, complete
 from app.planning.heuristics import greedy, sequential, spt
-from app.planning.operators import insert_mutation, neighbourhood_maps, order_crossover, swap_mutation
+from app.planning.operators import (
+    first_distinct,
+    insert_mutation,
+    neighbourhood_columns,
+    neighbourhood_maps,
+    order_crossover,
+    swap_mutation,
+)
 from app.planning.problem import Problem
 
 # Values are compared on a grid of total / VALUE_LEVELS (whatever the scene's scale of values), and
@@ -35,10 +43,26 @@ class GAOptions(GAParams):
     patience: int = 6
     local_search: bool = True
     kicks: int = 2  # per generation: perturb the best plan by two random moves, climb, keep if no worse
+    # The climb's moves: None, every insert and swap; else those within this many places, and every cube
+    # moved to the end (`app.planning.operators.neighbourhood_maps`).
+    window: int | None = None
 
     def __post_init__(self) -> None:
         super().__post_init__()
         check_int("kicks", self.kicks, 0, 1000)
+        if self.window is not None:
+            check_int("window", self.window, 1, 1_000_000)
+
+
+# The line's replan preset (app.line.policy; goal: p99 <= 20 ms at 15-25 known cubes, <= 50 ms at 30-50). A
+# line commits only the first pick of a plan and replans at the next, so it searches less than a batch plan:
+# no kicks (they were 59-86 % of a replan), patience 3, and climbs over moves within 12 places (plus every
+# cube moved to the end), the whole neighbourhood up to 13 cubes. Measured side by side (2 cores, 2026-12-19,
+# benchmarks/bench_line.py): replan CPU p50 / p99 7.6 / 13.8 ms at 15-25 known (default 52 / 132) and
+# 15.2 / 33.3 ms at 30-50 (default 180 / 648); online / hindsight 0.9809 against the default's 0.9810 on 40
+# streams of line.json; independent robots of line-2 0.7 % less value, line-scara 0.5 % less; ga / exact from
+# arbitrary start states 0.981 (default 0.996): a weaker batch planner, as good a replanner.
+LINE_OPTIONS = GAOptions(kicks=0, patience=3, window=12)
 
 
 class _Fitness:
@@ -51,20 +75,27 @@ class _Fitness:
         self.end_scale = 2.0 * (problem.latest_finish + 1.0)
 
     def __call__(self, pop: np.ndarray) -> np.ndarray:
-        value, end = self.problem.evaluate_with_end_time(pop)
+        return self.fold(*self.problem.evaluate_with_end_time(pop))
+
+    def fold(self, value: np.ndarray, end: np.ndarray) -> np.ndarray:
         return np.round(value * self.per_level) - end / self.end_scale
 
 
-def _climb(fitness: _Fitness, perm: np.ndarray, fit: float) -> tuple[np.ndarray, float]:
-    """Best-improvement hill climbing over all insert moves and swaps, each round one batch."""
-    maps = neighbourhood_maps(len(perm))
+def _climb(fitness: _Fitness, perm: np.ndarray, fit: float, window: int | None = None) -> tuple[np.ndarray, float]:
+    """Best-improvement hill climbing over the insert moves and swaps (within `window`), each round one batch."""
+    n = len(perm)
+    if window is not None and window >= n - 1:
+        window = None  # the whole neighbourhood: one cache entry per plan length
+    maps = neighbourhood_maps(n, window)
+    by_first, columns, first = neighbourhood_columns(n, window)
+    f = np.empty(len(maps))
     while True:
-        neigh = perm[maps]
-        f = fitness(neigh)
+        # The neighbours place by place, in order of their first move: each is evaluated from there on.
+        f[by_first] = fitness.fold(*fitness.problem.evaluate_move_columns(perm, columns, first, places=True))
         k = int(np.argmax(f))
         if f[k] <= fit + 1e-12:
             return perm, fit
-        perm, fit = neigh[k], float(f[k])
+        perm, fit = perm[maps[k]], float(f[k])
 
 
 def ga(problem: Problem, options: GAOptions, progress: Progress | None = None) -> tuple[list[int], list[float]]:
@@ -80,7 +111,7 @@ def ga(problem: Problem, options: GAOptions, progress: Progress | None = None) -
     b = int(np.argmax(fit))
     best, best_fit = pop[b].copy(), float(fit[b])
     if options.local_search:
-        best, best_fit = _climb(fitness, best, best_fit)
+        best, best_fit = _climb(fitness, best, best_fit, options.window)
     if progress is not None:
         progress(0.0, float(problem.evaluate(best[None, :])[0]))
     history: list[float] = []
@@ -101,21 +132,21 @@ def ga(problem: Problem, options: GAOptions, progress: Progress | None = None) -
         # (mu + lambda) survival of distinct plans, the best plan always among them.
         merged = np.vstack([pop, children, best[None, :]])
         merged_fit = np.concatenate([fit, child_fit, [best_fit]])
-        _, first = np.unique(merged, axis=0, return_index=True)
+        first = first_distinct(merged)
         keep = first[np.argsort(-merged_fit[first], kind="stable")][:P]
         pop, fit = merged[keep], merged_fit[keep]
         improved = fit[0] > best_fit + 1e-12
         if improved:
             best, best_fit = pop[0].copy(), float(fit[0])
             if options.local_search:
-                best, best_fit = _climb(fitness, best, best_fit)
+                best, best_fit = _climb(fitness, best, best_fit, options.window)
         if options.local_search:
             # Iterated local search: the optimum is often two or three moves from a local one.
             for _ in range(options.kicks):
                 kicked = best
                 for _ in range(2):
                     kicked = insert_mutation(kicked, rng) if rng.random() < 0.5 else swap_mutation(kicked, rng)
-                kicked, kicked_fit = _climb(fitness, kicked, float(fitness(kicked[None, :])[0]))
+                kicked, kicked_fit = _climb(fitness, kicked, float(fitness(kicked[None, :])[0]), options.window)
                 if kicked_fit > best_fit + 1e-12:
                     improved = True
                 if kicked_fit >= best_fit - 1e-12:

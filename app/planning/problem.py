@@ -13,8 +13,10 @@ from __future__ import annotations
 
 import copy
 import math
+from bisect import bisect_left
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -26,6 +28,10 @@ from app.world.robot import Robot, load_robot
 from app.world.scene import ON_BELT_TOL, Cube, Scene
 
 HOME = 0  # source index of the home pose; bin b is source b + 1
+# Up to this many (plan, place) cells, a population's cubes are looked up (bins, values) for the whole array
+# at once and its places read as contiguous rows; past it, place by place (no large temporaries to fault in).
+_WHOLE_CELLS = 16_384
+LIST_LOOKUP_STEPS = 4096  # a cube's window up to this many contacts is searched as Python lists (one-plan queries)
 # Belt tracking near the edge of the workspace can need fast joint motion for a slow tool: a pick
 # counts as feasible only if its estimated tracking joint rates stay below this share of the limits.
 TRACKING_LIMIT_SHARE = 0.8
@@ -128,6 +134,7 @@ class _Rows:
         "k_first",
         "k_leave",
         "last_depart",
+        "lookup",
         "max_finish",
         "path",
         "suffix_finish",
@@ -152,6 +159,8 @@ class _Rows:
     suffix_k: np.ndarray  # (S, V + 1) its grid index (-1 past the end)
     last_depart: float  # s: after this the cube can no longer be met from anywhere
     max_finish: float  # s: latest finite finish (0 when none)
+    # depart_sorted, suffix_finish and suffix_k for one-plan queries, as lists (built on the first) when short
+    lookup: tuple[Any, Any, Any] | None
 
 
 class Problem:
@@ -290,6 +299,7 @@ class Problem:
             path = self._paths[key] = self._build_path(cube, k0, k_leave, n_on)
         rows = _Rows()
         rows.cube, rows.value, rows.along0 = cube, float(self.scene.value_of(cube)), along0
+        rows.lookup = None
         rows.bin = self.scene.bin_index(cube.material)
         rows.k0, rows.k_leave, rows.path = k0, k_leave, path
         rows.k_first = k0 + path.v_from
@@ -386,6 +396,9 @@ class Problem:
         self.values = np.array([r.value for r in rows], dtype=float)
         self.cube_bin = np.array([r.bin for r in rows], dtype=int)
         self._dest = self.cube_bin + 1
+        self._dest_rows = self._dest * N  # the first query row of each cube's bin as a source
+        self._value_list: list[float] = self.values.tolist()  # the one-plan path reads Python floats
+        self._dest_list: list[int] = self._dest.tolist()
         self.k_leave = np.array([r.k_leave for r in rows], dtype=int)
         self.along0 = np.array([r.along0 for r in rows], dtype=float)
         self.last_depart = np.array([r.last_depart for r in rows], dtype=float)  # (N,) s
@@ -394,6 +407,7 @@ class Problem:
         self.K = int(self.k_leave.max()) + self.n_lift + 2 if N else 1
         self._last_t = float((self.K - 1) * self.dt)
         self._row_offset = self._last_t + 10.0  # rows' keys lie in [-1, last_t] + row * offset
+        self._t_cap = self._last_t + 1.0  # a free time past every departure, clipped to stay in its row
         lengths = np.array([len(r.path.valid) for r in rows] * S, dtype=int)
         if N:
             departs = np.concatenate([r.depart_sorted[s] for s in range(S) for r in rows])
@@ -592,9 +606,47 @@ class Problem:
     def _flat_index(self, source: np.ndarray, cube: np.ndarray, t_free: np.ndarray) -> np.ndarray:
         row = source * self.n_cubes + cube
         # Past every departure is infeasible; clipping keeps a very late time inside its own row.
-        t_free = np.minimum(t_free, self._last_t + 1.0)
+        t_free = np.minimum(t_free, self._t_cap)
         pos = np.searchsorted(self._keys, row * self._row_offset + t_free, side="left")
         return pos + row  # each row's suffix has one entry more than its keys
+
+    def earliest_finish_one(self, source: int, cube: int, t_free: float) -> tuple[float, int]:
+        """`earliest_finish` of one query, in plain Python (a numpy call per query costs ten times more)."""
+        return self._lookup(source, cube, t_free)
+
+    def _lookup(self, source: int, cube: int, t_free: float) -> tuple[float, int]:
+        # The same answer as _flat_index, bit for bit: it searches keys depart + row_key for
+        # t_free + row_key, whose rounding can make a departure a hair earlier than t_free equal to it.
+        rows = self._sel[cube]
+        look = rows.lookup
+        if look is None:
+            # Python lists search fastest; a batch cube's very long window keeps its arrays (memory).
+            tables = (rows.depart_sorted, rows.suffix_finish, rows.suffix_k)
+            short = rows.depart_sorted.shape[1] <= LIST_LOOKUP_STEPS
+            look = rows.lookup = tuple(a.tolist() for a in tables) if short else tables
+        departs = look[0][source]
+        t = t_free if t_free < self._t_cap else self._t_cap
+        row_key = (source * self.n_cubes + cube) * self._row_offset
+        query = row_key + t
+        pos = bisect_left(departs, t)
+        while pos and departs[pos - 1] + row_key >= query:
+            pos -= 1
+        return float(look[1][source][pos]), int(look[2][source][pos])
+
+    def _walk(self, order: list[int], trace: list[tuple[float, int, bool]] | None = None) -> tuple[float, float]:
+        """(value, end) of one plan (-1: no cube); `trace` gets (free time, source, made) after each place."""
+        t, source, value = self.start.t_free, self.start.source, 0.0
+        values, dest, lookup = self._value_list, self._dest_list, self._lookup
+        for cube in order:
+            made = False
+            if cube >= 0:
+                finish = lookup(source, cube, t)[0]
+                if finish < math.inf:
+                    value += values[cube]
+                    t, source, made = finish, dest[cube], True
+            if trace is not None:
+                trace.append((t, source, made))
+        return value, t
 
     def decode(self, order: list[int] | np.ndarray, *, not_before: Sequence[float] | None = None) -> Decoded:
         """Schedule cubes (indices) in this order from the start state; a cube that can no longer be met
@@ -610,9 +662,8 @@ class Problem:
                 skipped.append((i, "already sorted"))
                 continue
             t_start = t_free if not_before is None else max(t_free, float(not_before[n]))
-            finish_a, k_a = self.earliest_finish(np.array(source), np.array(i), np.array(t_start))
-            finish, k = float(finish_a), int(k_a)
-            if not np.isfinite(finish):
+            finish, k = self._lookup(source, i, float(t_start))
+            if not math.isfinite(finish):
                 skipped.append((i, "left the arm's reach before it could be met"))
                 continue
             seen.add(i)
@@ -628,8 +679,8 @@ class Problem:
                     t_finish=finish,
                 )
             )
-            value += self.values[i]
-            t_free, source = finish, int(self.cube_bin[i]) + 1
+            value += self._value_list[i]
+            t_free, source = finish, self._dest_list[i]
         return Decoded(picks=tuple(picks), skipped=tuple(skipped), value=float(value))
 
     def evaluate(self, orders: np.ndarray) -> np.ndarray:
@@ -640,25 +691,119 @@ class Problem:
         return self.evaluate_with_end_time(orders)[0]
 
     def evaluate_with_end_time(self, orders: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Values (P,) and the times (P,) s at which the arm finishes its last pick (from the start state)."""
+        """Values (P,) and the times (P,) s at which the arm finishes its last pick (from the start state).
+
+        One plan is walked in plain Python; a population one place at a time for every plan at once.
+        """
         orders = np.asarray(orders)
-        P = orders.shape[0]
-        padded = bool((orders < 0).any())
-        t_free = np.full(P, self.start.t_free)
-        source = np.full(P, self.start.source, dtype=int)
+        P, L = orders.shape
+        if P == 1:
+            value, end = self._walk(orders[0].tolist())
+            return np.array([value]), np.array([end])
+        live = orders >= 0
+        if live.all():
+            return self._run(orders.T, None, self.start.t_free, self.start.source)
+        return self._run(np.where(live, orders, 0).T, live.T, self.start.t_free, self.start.source)
+
+    def _run(
+        self, cols: np.ndarray, live: np.ndarray | None, t_free: float, source: int
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(values, ends) of plans given place by place, `cols` (L, P) (-1 padding already 0, `live` False
+        there), every plan from one state."""
+        L, P = cols.shape
+        whole = L * P <= _WHOLE_CELLS
+        if whole:
+            cols = np.ascontiguousarray(cols)
+            gains, dests = self.values[cols], self._dest_rows[cols]
+        keys, suffix, offset, cap = self._keys, self._suffix_finish, self._row_offset, self._t_cap
+        t = np.full(P, t_free)
+        src_row = np.full(P, source * self.n_cubes)  # source * n_cubes: its first query row
         value = np.zeros(P)
-        for j in range(orders.shape[1]):
-            cube = orders[:, j]
+        for j in range(L):
+            cube = cols[j]
+            row = src_row + cube
+            finish = suffix[np.searchsorted(keys, row * offset + np.minimum(t, cap)) + row]
+            made = finish < np.inf
+            if live is not None:
+                made &= live[j]
+            # Each place's value added in turn, from 0: the sum a plan's walk makes, bit for bit.
+            value += (gains[j] if whole else self.values[cube]) * made
+            t = np.where(made, finish, t)
+            src_row = np.where(made, dests[j] if whole else self._dest_rows[cube], src_row)
+        return value, t
+
+    def evaluate_moves(
+        self, base: np.ndarray, orders: np.ndarray, first: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """`evaluate_with_end_time(orders)`, bit for bit, for plans (P, L) that are each a change of `base` (L,).
+
+        A plan agrees with `base` before its first differing place (`first`, (P,); computed when not given),
+        so it is evaluated from there on, from the base's state (`evaluate_move_columns`).
+        """
+        orders = np.asarray(orders)
+        P, L = orders.shape
+        if P < 2 or L == 0:
+            return self.evaluate_with_end_time(orders)
+        if first is None:
+            moved = orders != np.asarray(base)[None, :]
+            first = np.where(moved.any(axis=1), moved.argmax(axis=1), L)
+        by_first = np.argsort(first, kind="stable")
+        value, end = np.empty(P), np.empty(P)
+        value[by_first], end[by_first] = self.evaluate_move_columns(base, orders[by_first].T, first[by_first])
+        return value, end
+
+    def evaluate_move_columns(
+        self, base: np.ndarray, columns: np.ndarray, first: np.ndarray, *, places: bool = False
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Values and ends (P,) of plans given place by place, `columns` (L, P) of cubes (`places`: of places
+        in `base`), each agreeing with `base` (L,) before its place `first` (P,), ascending.
+
+        Bit for bit `evaluate_with_end_time` of those plans. A plan is evaluated from its first place on, from
+        the base's state there; with first places ascending, the plans under way at a place are a leading
+        slice. A neighbourhood's index maps give the columns and first places once, in that order (the GA's
+        climb); `evaluate_moves` takes plans in any order.
+        """
+        L, P = columns.shape
+        base_list = [int(x) for x in base]
+        trace: list[tuple[float, int, bool]] = []
+        self._walk(base_list, trace)
+        N = self.n_cubes
+        before_t = [self.start.t_free] + [x[0] for x in trace]
+        before_row = [self.start.source * N] + [x[1] * N for x in trace]
+        # What each place of the base adds, and the base's sum before the first place any plan changes
+        # (added in turn from 0, as a walk adds).
+        base_gain = [self._value_list[c] if x[2] else 0.0 for c, x in zip(base_list, trace, strict=True)]
+        j0 = min(int(first[0]), L) if P else L
+        sum_before = 0.0
+        for gain in base_gain[:j0]:
+            sum_before += gain
+        base_arr = np.asarray(base)
+        padded = bool((base_arr < 0).any() if places else (columns < 0).any())
+        keys, suffix, offset, cap = self._keys, self._suffix_finish, self._row_offset, self._t_cap
+        values, dest_rows = self.values, self._dest_rows
+        under_way = np.searchsorted(first, np.arange(L), side="right")  # plans with first <= j
+        t_free, src_row = np.empty(P), np.empty(P, dtype=int)
+        value = np.full(P, sum_before)
+        started = 0
+        for j in range(j0, L):
+            hi = int(under_way[j])
+            if hi > started:
+                t_free[started:hi], src_row[started:hi] = before_t[j], before_row[j]
+                started = hi
+            cube = base_arr[columns[j, :hi]] if places else columns[j, :hi]
             if padded:
                 live = cube >= 0
                 cube = np.where(live, cube, 0)
-            finish = self._suffix_finish[self._flat_index(source, cube, t_free)]
+            row = src_row[:hi] + cube
+            finish = suffix[np.searchsorted(keys, row * offset + np.minimum(t_free[:hi], cap)) + row]
             made = finish < np.inf
             if padded:
                 made &= live
-            value += self.values[cube] * made
-            t_free = np.where(made, finish, t_free)
-            source = np.where(made, self._dest[cube], source)
+            value[:hi] += values[cube] * made
+            value[hi:] += base_gain[j]  # plans not yet under way hold the base's cube here
+            np.copyto(t_free[:hi], finish, where=made)
+            np.copyto(src_row[:hi], dest_rows[cube], where=made)
+        t_free[started:] = before_t[L]  # plans equal to the base
         return value, t_free
 
     def pickable_interval(self, i: int) -> tuple[float, float]:

@@ -6,6 +6,7 @@ forms, the GA's permutation with a robot gene per cube and the local search's se
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -21,10 +22,10 @@ def picked(problem: Problem, order: Sequence[int] | np.ndarray) -> list[int]:
     """The cubes of `order` that the robot really picks (the rest it skips at no cost)."""
     t_free, source, out = problem.start.t_free, problem.start.source, []
     for i in order:
-        finish, _ = problem.earliest_finish(np.array(source), np.array(i), np.array(t_free))
-        if np.isfinite(finish):
+        finish, _ = problem.earliest_finish_one(source, int(i), t_free)
+        if finish < math.inf:
             out.append(int(i))
-            t_free, source = float(finish), int(problem.cube_bin[i]) + 1
+            t_free, source = finish, int(problem.cube_bin[i]) + 1
     return out
 
 
@@ -58,6 +59,13 @@ class Cell:
         else:
             value, end = p.evaluate_with_end_time(orders)
         return value, (end - self.t0) ** 2  # the tie-break's share of this robot (see __init__)
+
+    def robot_moves(
+        self, r: int, base: np.ndarray, orders: np.ndarray, first: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """`robot(r, orders)` for orders that each agree with `base` before their place `first`."""
+        value, end = self.problems[r].evaluate_moves(base, orders, first)
+        return value, (end - self.t0) ** 2
 
     def population(self, perms: np.ndarray, genes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(values, ends) summed over robots of plans (P, N) permutations with (P, N) robot genes per cube."""

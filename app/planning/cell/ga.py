@@ -26,7 +26,7 @@ from app.planning.cell.plan import CellPlan, cell_plan, check_cell
 from app.planning.cell.search import climb, kick
 from app.planning.cell.seeds import rule_seeds
 from app.planning.ga import GAOptions, ga
-from app.planning.operators import insert_mutation, order_crossover, swap_mutation
+from app.planning.operators import first_distinct, insert_mutation, order_crossover, swap_mutation
 from app.planning.problem import Problem
 
 
@@ -93,7 +93,7 @@ def plan_cell(problems: Sequence[Problem], *, seed: int = 0, options: CellGAOpti
 
     if opts.local_search:
         # Multi-start: the rules' plans climb to different local optima, so climb the best few of them.
-        _, first = np.unique(np.hstack([perms, genes]), axis=0, return_index=True)
+        first = first_distinct(np.hstack([perms, genes]))
         for m in first[np.argsort(-fit[first], kind="stable")][: opts.starts]:
             perms[m], genes[m], fit[m] = polish(perms[m], genes[m])
             if fit[m] > best_fit + EPS:
@@ -127,7 +127,7 @@ def plan_cell(problems: Sequence[Problem], *, seed: int = 0, options: CellGAOpti
         m_p = np.vstack([perms, kids_p, best_p[None]])
         m_g = np.vstack([genes, kids_g, best_g[None]])
         m_fit = np.concatenate([fit, kid_fit, [best_fit]])
-        _, first = np.unique(np.hstack([m_p, m_g]), axis=0, return_index=True)
+        first = first_distinct(np.hstack([m_p, m_g]))
         keep = first[np.argsort(-m_fit[first], kind="stable")][:P]
         perms, genes, fit = m_p[keep], m_g[keep], m_fit[keep]
         improved = fit[0] > best_fit + EPS

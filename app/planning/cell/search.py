@@ -13,26 +13,29 @@ from functools import lru_cache
 import numpy as np
 
 from app.planning.cell.evaluate import EPS, Cell, picked
-from app.planning.operators import insert_mutation, neighbourhood_maps, swap_mutation
+from app.planning.operators import insert_mutation, neighbourhood_maps, neighbourhood_spans, swap_mutation
 
 
 @lru_cache(maxsize=64)
-def _move_maps(n: int) -> tuple[np.ndarray, np.ndarray, int]:
+def _move_maps(n: int) -> tuple[np.ndarray, np.ndarray, int, np.ndarray]:
     """Index maps of a robot's neighbourhood of an n-sequence, padded to n + 1 places.
 
     fixed (F, n + 1) indexes `seq + [-1]` (index n is padding): the sequence itself, every insert and swap
     within it, every removal of one cube. insert (n + 1, n + 1) indexes `seq + [new cube]`: the new cube
-    put at each place. Also the number of within-robot moves.
+    put at each place. Also the number of within-robot moves, and the first place at which each row of
+    fixed, then of insert, differs from the sequence (n + 1: the sequence itself).
     """
     base = np.append(np.arange(n), n)[None, :]
     within = neighbourhood_maps(n) if n >= 2 else np.zeros((0, n), dtype=int)
+    within_first = neighbourhood_spans(n)[0] if n >= 2 else np.zeros(0, dtype=int)
     within = np.hstack([within, np.full((len(within), 1), n)])
     removals = np.array([np.append(np.delete(np.arange(n), p), [n, n]) for p in range(n)], dtype=int)
     fixed = np.vstack([base, within, removals.reshape(n, n + 1)])
     insert = np.array([np.insert(np.arange(n), j, n) for j in range(n + 1)], dtype=int)
-    for m in (fixed, insert):
+    first = np.concatenate([[n + 1], within_first, np.arange(n), np.arange(n + 1)])
+    for m in (fixed, insert, first):
         m.flags.writeable = False  # shared by every caller through the cache
-    return fixed, insert, len(within)
+    return fixed, insert, len(within), first
 
 
 def _robot_moves(cell: Cell, r: int, seq: np.ndarray) -> dict[str, np.ndarray]:
@@ -40,7 +43,7 @@ def _robot_moves(cell: Cell, r: int, seq: np.ndarray) -> dict[str, np.ndarray]:
     within it, every removal of one of its cubes, every insertion of another cube at every place, and every
     replacement of one of its cubes by another cube at the same place."""
     n = len(seq)
-    fixed, insert, n_within = _move_maps(n)
+    fixed, insert, n_within, first = _move_maps(n)
     ext = np.append(seq, -1)
     # The cubes this robot could take: not its own, and still meetable after its start (the rest never are).
     candidate = cell.meetable[r].copy()
@@ -53,7 +56,10 @@ def _robot_moves(cell: Cell, r: int, seq: np.ndarray) -> dict[str, np.ndarray]:
     rep = np.full((len(others), n, n + 1), -1)
     rep[:, :, :n] = seq
     rep[:, np.arange(n), np.arange(n)] = others[:, None]
-    v, e = cell.robot(r, np.vstack([ext[fixed], ins, rep.reshape(-1, n + 1)]))
+    # Every row agrees with the sequence up to its first changed place: it is evaluated from there.
+    k = len(others)
+    starts = np.concatenate([first[: len(fixed)], np.tile(first[len(fixed) :], k), np.tile(np.arange(n), k)])
+    v, e = cell.robot_moves(r, ext, np.vstack([ext[fixed], ins, rep.reshape(-1, n + 1)]), starts)
     a, b, c, d = 1, 1 + n_within, 1 + n_within + n, 1 + n_within + n + len(ins)
     return {
         "base": np.array([v[0], e[0]]),

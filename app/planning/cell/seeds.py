@@ -55,12 +55,24 @@ def _dispatch(
         refresh(k, float(finish[k, c]), int(problems[r].cube_bin[c]) + 1)
 
 
+def _lex_first(*keys: np.ndarray) -> int:
+    """Index of the lexicographically least entry (keys, most significant first), as np.lexsort's first:
+    each key narrows the ties of the ones before, and the first key seldom leaves any."""
+    idx = np.arange(len(keys[0]))
+    for key in keys:
+        sub = key[idx]
+        idx = idx[sub == sub.min()]
+        if len(idx) == 1:
+            break
+    return int(idx[0])
+
+
 def _cell_spt(rob: np.ndarray, cub: np.ndarray, fin: np.ndarray, val: np.ndarray) -> int:
-    return int(np.lexsort((rob, cub, -val, fin))[0])
+    return _lex_first(fin, -val, cub, rob)
 
 
 def _cell_greedy(rob: np.ndarray, cub: np.ndarray, fin: np.ndarray, val: np.ndarray) -> int:
-    return int(np.lexsort((rob, cub, fin, -val))[0])
+    return _lex_first(-val, fin, cub, rob)
 
 
 def _upstream_first(problems: Sequence[Problem]) -> list[int]:
@@ -110,10 +122,7 @@ def rule_seeds(cell: Cell) -> list[list[list[int]]]:
     state = [(p.start.t_free, p.start.source) for p in P]
     seqs = [[] for _ in range(R)]
     for c in arrival_order(P[0]):  # each cube in arrival order to the robot that finishes it earliest
-        f = [
-            float(P[r].earliest_finish(np.array(state[r][1]), np.array(c), np.array(state[r][0]))[0])
-            for r in range(R)
-        ]
+        f = [P[r].earliest_finish_one(state[r][1], c, state[r][0])[0] for r in range(R)]
         r = int(np.argmin(f))
         if np.isfinite(f[r]):
             seqs[r].append(c)

@@ -7,8 +7,6 @@ import math
 import os
 import re
 import shutil
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -21,6 +19,7 @@ from app.programs.format import write_program_json
 from app.verify import EXIT_INVALID, EXIT_MALFORMED, EXIT_VALID, verify_file, verify_program
 from app.verify.program import TOOL_DOWN_TOL
 from tests.golden.regenerate import PLANNER, arrival_order
+from tests.support.independence import planner_modules_loaded_by
 from tests.support.problems import ROBOTS, paper_problem, random_problem
 from tests.support.schemas import validator_for
 
@@ -102,29 +101,7 @@ def test_a_program_that_sorts_nothing_is_valid():
 
 
 def test_the_verifier_imports_nothing_from_the_planner_nor_its_model_of_the_world():
-    forbidden = (
-        "placo",
-        "app.planning",
-        "app.planning.problem",
-        "app.planning.schedule",
-        "app.world",
-        "app.world.collision",
-        "app.world.frames",
-        "app.world.kinematics",
-        "app.world.robot",
-        "app.world.scene",
-        "app.world.timing",
-        "app.line",
-        "app.line.engine",
-        "app.experiments",
-        "app.ui",
-        "app.cli",
-    )
-    code = (
-        f"import sys, app.verify.files, app.verify.program; print([m for m in {forbidden!r} if m in sys.modules])"
-    )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert out.stdout.strip() == "[]"
+    assert planner_modules_loaded_by("app.verify.files", "app.verify.program") == []
 
 
 # ------------------------------------------------------------------------------------------- tampering

@@ -17,6 +17,7 @@ from app.programs.format import ProgramError
 from app.verify import EXIT_INVALID, EXIT_MALFORMED, EXIT_VALID, UsageError, verify_file, verify_program
 from app.verify.cell import CellError, check_cell_programs, projection
 from app.world.scene_file import scene_from_dict
+from tests.support.independence import planner_modules_loaded_by
 from tests.support.schemas import validator_for
 
 GAP_M = 1.0  # r2 stands 1 m downstream of r1: their reaches (about 0.43 m each) never meet
@@ -447,30 +448,7 @@ def test_check_cell_programs_wants_a_program_for_every_robot_of_the_scene():
 
 @pytest.mark.slow
 def test_the_cell_checks_import_nothing_of_the_planner_nor_its_model_of_the_world():
-    forbidden = (
-        "placo",
-        "app.planning",
-        "app.planning.problem",
-        "app.planning.schedule",
-        "app.world",
-        "app.world.collision",
-        "app.world.frames",
-        "app.world.kinematics",
-        "app.world.robot",
-        "app.world.scene",
-        "app.world.timing",
-        "app.line",
-        "app.line.engine",
-        "app.experiments",
-        "app.ui",
-        "app.cli",
-    )
-    code = (
-        "import sys, app.verify.cell, app.verify.distance, app.verify.files; "
-        f"print([m for m in {forbidden!r} if m in sys.modules])"
-    )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=DATA_ROOT)
-    assert out.stdout.strip() == "[]"
+    assert planner_modules_loaded_by("app.verify.cell", "app.verify.distance", "app.verify.files") == []
 
 
 def test_a_cell_manifest_takes_no_scene_file(tmp_path):

@@ -5,6 +5,7 @@ from __future__ import annotations
 import copy
 import functools
 import itertools
+import re
 
 import numpy as np
 import pytest
@@ -308,3 +309,40 @@ def test_the_climb_ends_where_no_single_move_written_out_by_hand_improves_the_pl
         tried += 1
         assert cell_score(problems, other) <= (here[0], here[1] + 1e-9), other
     assert tried > 100
+
+
+# ------------------------------------------------------------------------------------------ the repair
+def test_a_repair_takes_new_cubes_in_and_ends_where_no_single_move_improves_the_plan():
+    """The line's repair: a plan over the cubes known before, with cubes new to it left out; climbed, it
+    must sort at least what it sorted and end at a plan no move written out by hand improves."""
+    from app.planning.cell import repair_cell
+
+    problems = cell(36, 10, (0.0, OVERLAP))
+    before = [[c for c in order if c < 7] for order in independent_plan(problems[:2], "greedy").orders]
+    repaired = repair_cell(problems, before)
+    seqs = [list(o) for o in repaired.orders]
+    here = cell_score(problems, seqs)
+    assert here > cell_score(problems, before)
+    assert {c for s in seqs for c in s} & {7, 8, 9}  # it took new cubes in
+    assert repaired.value == pytest.approx(here[0])
+    tried = 0
+    for other in neighbours(seqs, 10):
+        tried += 1
+        assert cell_score(problems, other) <= (here[0], here[1] + 1e-9), other
+    assert tried > 100
+
+
+@pytest.mark.parametrize(
+    ("seqs", "says"),
+    [
+        ([[0, 1]], "one order per robot (2), got 1"),
+        ([[0, 1], [1]], "disjoint"),
+        ([[0], [10]], "name cubes of the problems"),
+        ([[-1], []], "name cubes of the problems"),
+    ],
+)
+def test_a_repair_from_orders_that_are_not_a_plan_is_refused(seqs, says):
+    from app.planning.cell import repair_cell
+
+    with pytest.raises(PlannerError, match=re.escape(says)):
+        repair_cell(cell(36, 10, (0.0, OVERLAP)), seqs)

@@ -20,8 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from app.planning.base import check_int
-from app.planning.cell.evaluate import EPS, Cell
+from app.planning.base import PlannerError, check_int
+from app.planning.cell.evaluate import EPS, Cell, picked
 from app.planning.cell.plan import CellPlan, cell_plan, check_cell
 from app.planning.cell.search import climb, kick
 from app.planning.cell.seeds import rule_seeds
@@ -155,3 +155,19 @@ def plan_cell(problems: Sequence[Problem], *, seed: int = 0, options: CellGAOpti
             break
     seqs = [[int(c) for c in best_p if best_g[c] == r] for r in range(R)]
     return cell_plan(problems, seqs, t0, history)
+
+
+def repair_cell(problems: Sequence[Problem], seqs: Sequence[Sequence[int]]) -> CellPlan:
+    """The plan of a cell climbed from `seqs` (each robot's order over disjoint cubes; a cube in none is free
+    to take): the repair of a plan that stood until the line did what it had not foreseen (a new cube, a
+    delayed pick), in place of a search from the rule seeds. Deterministic: no seed."""
+    t0 = time.perf_counter()
+    check_cell(problems)
+    if len(seqs) != len(problems):
+        raise PlannerError(f"seqs: one order per robot ({len(problems)}), got {len(seqs)}")
+    flat = [int(c) for s in seqs for c in s]
+    if len(flat) != len(set(flat)) or not all(0 <= c < problems[0].n_cubes for c in flat):
+        raise PlannerError("seqs: the robots' orders must be disjoint and name cubes of the problems")
+    start = [np.array(picked(p, s), dtype=int) for p, s in zip(problems, seqs, strict=True)]
+    climbed = climb(Cell(problems), start)
+    return cell_plan(problems, [[int(c) for c in s] for s in climbed], t0, ())

@@ -241,3 +241,53 @@ def test_coordinated_sorts_at_least_what_independent_sorts_over_small_streams(sm
     assert coordinated >= independent
     # not per stream, though: a rolling horizon can fall behind where a later cube changes the plan
     assert sum(v["coordinated"] < v["independent"] for v, _ in small_streams) <= 2
+
+
+def _known_at_start(shift_m: float) -> dict:
+    """line-2 without a feed: 14 cubes already past the camera at t = 0 (the batch cell as a line), the second
+    robot moved `shift_m` downstream with its bins."""
+    data = copy.deepcopy(LINE2)
+    del data["feed"]
+    data["camera"] = {"at_m": 0.0}
+    start = data["conveyor"]["start_xyz"]
+    lateral = np.random.default_rng(3).uniform(-0.04, 0.04, 14)
+    data["cubes"] = [
+        {"id": f"c{i}", "material": ("plastic", "wood", "metal")[i % 3], "size": 0.025,
+         "xyz": [start[0] + 0.05 + 0.06 * i, start[1] + float(lateral[i]), start[2] + 0.0125]}
+        for i in range(14)
+    ]  # fmt: skip
+    second = data["robots"][1]
+    second["base_xyz"][0] += shift_m
+    for b in second["bins"]:
+        b["center_xyz"][0] += shift_m
+    return data
+
+
+def test_with_every_cube_known_at_the_start_the_coordinated_line_carries_out_one_plan():
+    """Nothing new is ever seen and no zone is shared, so the first plan stands to the end: one replan, every
+    other decision a pick of that plan, and the robots sort exactly what the cell planner plans for the
+    same cubes, each robot from home at t = 0 (planned here, outside the line)."""
+    from app.planning.cell import LINE_OPTIONS, plan_cell
+
+    run = run_line(scene_from_dict(_known_at_start(0.35), source="known"), policy="coordinated", seed=7)
+    assert run.zones == () and run.zone_waits == 0  # nothing can delay a pick
+    problems = [run.clairvoyant_problem(r.id) for r in run.robots]
+    plan = plan_cell(problems, seed=7, options=LINE_OPTIONS)
+    assert [r.order for r in run.robots] == [tuple(problems[0].cubes[c].id for c in o) for o in plan.orders]
+    assert run.value == plan.value and len(run.order) >= 8
+    assert len(run.replan_ms) == 1 and run.plans_kept >= len(run.order) - 1
+
+
+def test_a_pick_the_interlock_delays_makes_the_coordinated_line_plan_again():
+    """Robots close enough to share zones: a pick held back by a zone is not what the plan foresaw, so the
+    line plans again (from what is left of the plan) instead of handing out the plan's next pick."""
+    from app.line.engine import line_programs
+    from app.verify.cell import check_cell_programs
+    from app.verify.program import verify_program
+
+    run = run_line(scene_from_dict(_known_at_start(0.0), source="known"), policy="coordinated", seed=7)
+    assert run.zones and run.zone_waits > 0
+    assert len(run.replan_ms) > 1 and run.plans_kept > 0
+    programs = {rid: p.to_dict() for rid, p in line_programs(run).items()}  # what was handed out is real
+    assert all(verify_program(prog, source=rid) == [] for rid, prog in programs.items())
+    assert check_cell_programs(run.scene.data, programs) == []

@@ -178,7 +178,7 @@ def test_replan_times_are_counted_against_the_budget():
     assert r["p50_ms"] == pytest.approx(2.5)
     assert replan_stats([50.0], 50)["over_budget"] == 0  # at the budget is within it
     assert replan_stats([], 50) == {
-        "count": 0, "p50_ms": None, "p99_ms": None, "max_ms": None, "budget_ms": 50.0, "over_budget": 0
+        "count": 0, "kept": 0, "p50_ms": None, "p99_ms": None, "max_ms": None, "budget_ms": 50.0, "over_budget": 0
     }  # fmt: skip
 
 

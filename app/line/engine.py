@@ -107,6 +107,7 @@ class LineRun:
     finishes: tuple[float, ...]  # s: aligned with `order`
     replan_ms: tuple[float, ...]  # wall time of every replan
     replan_cubes: tuple[int, ...]  # cubes each replan planned over (all robots' under coordinated)
+    plans_kept: int  # decisions a plan that still stood answered, without a replan (coordinated)
     fallbacks: int  # exact past its budget: planned by ga instead
     sim_s: float  # the last outcome is decided and every arm is free
     wall_s: float
@@ -264,6 +265,7 @@ class _Line:
         self.finishes: list[float] = []
         self.replan_ms: list[float] = []
         self.replan_cubes: list[int] = []
+        self.plans_kept = 0  # decisions a standing plan answered without a replan
         self.holds: list[Hold] = []
         self.fallbacks = self.zone_waits = self.peak_rows = 0
 
@@ -340,8 +342,11 @@ class _Line:
                 seed=(self.seed + len(self.replan_ms)) % SEED_MODULUS,
             )  # fmt: skip
             decision = self.policy.decide(turn)
-            self.replan_ms.append((time.perf_counter() - t0) * 1e3)
-            self.replan_cubes.append(decision.view.n_cubes)
+            if decision.planned:
+                self.replan_ms.append((time.perf_counter() - t0) * 1e3)
+                self.replan_cubes.append(decision.view.n_cubes)
+            else:
+                self.plans_kept += 1
             self.fallbacks += decision.fallback
             if decision.pick is None:
                 return None
@@ -447,6 +452,7 @@ class _Line:
             finishes=tuple(self.finishes),
             replan_ms=tuple(self.replan_ms),
             replan_cubes=tuple(self.replan_cubes),
+            plans_kept=self.plans_kept,
             fallbacks=self.fallbacks,
             sim_s=float(sim_s),
             wall_s=time.perf_counter() - wall0,

@@ -2,13 +2,14 @@
 
 A policy answers one question, asked whenever a robot is free: which pick should it commit now? It
 sees the cubes the camera has seen that nobody has claimed, and every robot's state. The line commits
-only that first pick (rolling horizon) and claims its cube; the rest of the plan is thrown away.
+only that first pick (rolling horizon) and claims its cube.
 - independent: the free robot runs its own planner on every unclaimed cube it can still meet (first come,
   first served: upstream robots see a cube first and take what they like).
 - zones: a fixed split by material (each robot sorts its own materials, balanced by their share of the
   stream's cubes), the free robot runs its planner on those.
 - coordinated: one planner assigns and orders the known cubes over all robots (app.planning.cell), each
-  robot from its own state (a busy robot from when it will be free); the free robot commits its first pick.
+  robot from its own state (a busy robot from when it will be free); the free robot commits its first pick,
+  and the plan stands for the next free robot until the line does what it did not foresee (`Coordinated`).
 With one robot every policy is its planner on every cube.
 
 Each policy is a `Policy` made by name (`make_policy`), so the line's engine asks every policy the same
@@ -20,11 +21,14 @@ from __future__ import annotations
 from abc import ABC, abstractmethod
 from collections.abc import Sequence, Set
 from dataclasses import dataclass, replace
-from typing import ClassVar, Protocol
+from typing import TYPE_CHECKING, ClassVar, Protocol
 
 from app.planning import PlannerError, run_planner
 from app.planning.problem import Pick, Problem, Start
 from app.world.scene import Cube, Scene
+
+if TYPE_CHECKING:
+    from app.planning.cell.plan import CellPlan
 
 DEFAULT_POLICY = "coordinated"  # with several robots; one robot has no choice to make
 COORDINATED_CUBES = 40  # the coordinated planner plans over at most this many cubes, those that leave first
@@ -60,6 +64,7 @@ class Decision:
     pick: Pick | None
     view: Problem  # the free robot's problem the pick was planned on: its cube is view.cubes[pick.cube]
     fallback: bool  # exact was past its budget: ga planned instead
+    planned: bool = True  # False: the pick of a plan that still stands (no replan was made for it)
 
 
 class Policy(ABC):
@@ -103,10 +108,42 @@ class Zones(Independent):
         return cube.material in self.materials[robot]
 
 
+@dataclass(frozen=True, kw_only=True)
+class _Standing:
+    """The last coordinated plan: its cubes, and per working robot (by `n`) its view, the ids of the cubes
+    it picks in order, those picks, and the state (source, free time) the plan has it in before each pick
+    and after the last."""
+
+    cubes: frozenset[str]
+    views: dict[int, Problem]
+    ids: dict[int, tuple[str, ...]]
+    picks: dict[int, tuple[Pick, ...]]
+    states: dict[int, tuple[tuple[int, float], ...]]
+
+    def done(self, n: int, known: Set[str]) -> int:
+        """How many of robot n's picks are behind it: its leading cubes nobody plans on any more."""
+        j, ids = 0, self.ids[n]
+        while j < len(ids) and ids[j] not in known:
+            j += 1
+        return j
+
+
 class Coordinated(Policy):
-    """One plan of the known cubes over every robot still at work; the free robot commits its first pick."""
+    """One plan of the known cubes over every robot still at work; the free robot commits its first pick.
+
+    A plan is not thrown away after its first pick. While the line is as the plan foresaw (no cube new to
+    it, every robot where and when the plan has it), the next free robot commits its own next pick of it:
+    a replan would search the same question again. Otherwise (a cube seen, a pick the interlock
+    delayed, a robot that waited) the replan starts from what is left of the plan and climbs (new cubes
+    inserted, cubes moved between robots: `app.planning.cell.repair_cell`) instead of searching from the
+    rule seeds; a full search runs for the first plan and after a zone held a pick.
+    """
 
     name = "coordinated"
+
+    def __init__(self, scene: Scene, planner: str) -> None:
+        super().__init__(scene, planner)
+        self._standing: _Standing | None = None
 
     def decide(self, turn: Turn) -> Decision:
         # The cubes that leave first: a replan's cost grows with its cubes, and those that leave last
@@ -118,10 +155,66 @@ class Coordinated(Policy):
             together = [c for c in together if c in keep]
         # Every robot still at work, each from its own state (a busy one from when it is free).
         working = [r for r in turn.robots if not r.done]
+        known = set(turn.known)
+        s = self._standing
+        if s is not None and not all(r.n in s.views for r in working):
+            s = None  # a robot at work the plan does not know (robots only ever leave the work): plan afresh
+        if s is not None and not turn.set_aside and self._as_foreseen(s, turn, working, known, together):
+            return self._hand_out(s, turn.robot.n, known, planned=False)
         views = [
             r.problem.view(together, start=Start(source=r.source, t_free=max(turn.t, r.t_free))) for r in working
         ]
-        return plan_together(views, working.index(turn.robot), turn.seed)
+        if s is None or turn.set_aside:
+            plan = plan_together(views, turn.seed)
+        else:
+            at = {c: i for i, c in enumerate(together)}
+            left = [[at[c] for c in s.ids[r.n][s.done(r.n, known) :] if c in at] for r in working]
+            plan = repair_together(views, left)
+        ids, picks, states = {}, {}, {}
+        for r, view, decoded in zip(working, views, plan.decoded, strict=True):
+            ids[r.n] = tuple(view.cubes[p.cube].id for p in decoded.picks)
+            picks[r.n] = decoded.picks
+            states[r.n] = ((view.start.source, view.start.t_free),) + tuple(
+                (int(view.cube_bin[p.cube]) + 1, p.t_finish) for p in decoded.picks
+            )
+        self._standing = _Standing(
+            cubes=frozenset(together),
+            views=dict(zip([r.n for r in working], views, strict=True)),
+            ids=ids,
+            picks=picks,
+            states=states,
+        )
+        return self._hand_out(self._standing, turn.robot.n, known, planned=True)
+
+    @staticmethod
+    def _as_foreseen(
+        s: _Standing, turn: Turn, working: Sequence[RobotState], known: Set[str], together: Sequence[str]
+    ) -> bool:
+        """Whether the line is as plan `s` foresaw: no cube new to it, every cube it still picks there to plan
+        on, and every working robot where and when the plan has it (one with nothing more to do may have
+        waited since)."""
+        behind = {c for n, ids in s.ids.items() for c in ids[: s.done(n, known)]}
+        for r in working:
+            j = s.done(r.n, known)
+            source, t_free = s.states[r.n][j]
+            now = turn.t if r is turn.robot else r.t_free
+            waited = j == len(s.ids[r.n]) and now > t_free
+            if r.source != source or (now != t_free and not waited):
+                return False
+        # Cubes lost since were not in the plan and change nothing; a cube new to it does. A robot done
+        # since must have been done with its part of the plan.
+        at_work = {r.n for r in working}
+        if any(s.done(n, known) < len(ids) for n, ids in s.ids.items() if n not in at_work):
+            return False
+        ahead = {c for ids in s.ids.values() for c in ids} - behind
+        return ahead <= set(together) <= s.cubes - behind
+
+    @staticmethod
+    def _hand_out(s: _Standing, n: int, known: Set[str], *, planned: bool) -> Decision:
+        """Robot n's next pick of plan `s` (None: the plan has nothing more for it)."""
+        j = s.done(n, known)
+        pick = s.picks[n][j] if j < len(s.picks[n]) else None
+        return Decision(pick=pick, view=s.views[n], fallback=False, planned=planned)
 
 
 POLICY_TYPES: dict[str, type[Policy]] = {p.name: p for p in (Independent, Zones, Coordinated)}
@@ -179,14 +272,20 @@ def plan_alone(view: Problem, planner: str, seed: int) -> Decision:
     return Decision(pick=picks[0] if picks else None, view=view, fallback=fallback)
 
 
-def plan_together(views: Sequence[Problem], robot: int, seed: int) -> Decision:
+def plan_together(views: Sequence[Problem], seed: int) -> CellPlan:
     """The coordinated planner over every robot's view (same cubes, each from its own state), with the
     line's preset (app.planning.cell.LINE_OPTIONS: a short search that keeps a replan near its budget)."""
     from app.planning.cell import LINE_OPTIONS, plan_cell
 
-    plan = plan_cell(views, seed=seed, options=LINE_OPTIONS)
-    picks = plan.decoded[robot].picks
-    return Decision(pick=picks[0] if picks else None, view=views[robot], fallback=False)
+    return plan_cell(views, seed=seed, options=LINE_OPTIONS)
+
+
+def repair_together(views: Sequence[Problem], orders: Sequence[Sequence[int]]) -> CellPlan:
+    """The coordinated plan over every robot's view climbed from `orders` (what is left of the plan that
+    stood, in the views' cube indices): the line's replan after an event the plan did not foresee."""
+    from app.planning.cell import repair_cell
+
+    return repair_cell(views, orders)
 
 
 __all__ = [
@@ -205,4 +304,5 @@ __all__ = [
     "material_split",
     "plan_alone",
     "plan_together",
+    "repair_together",
 ]

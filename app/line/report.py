@@ -208,10 +208,12 @@ def _percentile(ms: Sequence[float], q: float) -> float | None:
     return float(np.percentile(np.asarray(ms, dtype=float), q)) if len(ms) else None
 
 
-def replan_stats(replan_ms: Sequence[float], budget_ms: float) -> dict[str, Any]:
-    """Wall time of the replans against the budget. Only measured: no result depends on it."""
+def replan_stats(replan_ms: Sequence[float], budget_ms: float, kept: int = 0) -> dict[str, Any]:
+    """Wall time of the replans against the budget, and the decisions a standing plan answered without one
+    (`kept`). Only measured: no result depends on the times."""
     return {
         "count": len(replan_ms),
+        "kept": int(kept),
         "p50_ms": _percentile(replan_ms, 50),
         "p99_ms": _percentile(replan_ms, 99),
         "max_ms": float(max(replan_ms)) if replan_ms else None,
@@ -259,7 +261,7 @@ def line_report(
         ],
         "zone_waits": run.zone_waits,
         "cubes": cubes,
-        "replans": replan_stats(run.replan_ms, budget_ms),
+        "replans": replan_stats(run.replan_ms, budget_ms, run.plans_kept),
         "fallbacks": run.fallbacks,
         "hindsight": hindsight_dict(hindsight, run.value),
         "series": kpi_series(cubes, materials),
@@ -319,6 +321,7 @@ def summary_table(report: Mapping[str, Any]) -> str:
         f"robot utilisation {util} (over {report['sim_s']:.1f} s)",
         f"replans {r['count']}: p50 {_num(r['p50_ms'])} ms, p99 {_num(r['p99_ms'])} ms, max "
         f"{_num(r['max_ms'])} ms; {r['over_budget']} over the {r['budget_ms']:g} ms budget"
+        + (f"; {r['kept']} picks from a plan that still stood" if r["kept"] else "")
         + (f"; exact fell back to ga {report['fallbacks']} times" if report["fallbacks"] else ""),
     ]
     if len(report["robots"]) > 1:

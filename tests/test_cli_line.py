@@ -156,6 +156,9 @@ def test_hindsight_past_the_exact_planners_reach_is_reported_not_a_crash(capsys,
         (["--count", "5", "--json", "missing/r.json"], "--json missing/r.json: folder missing does not exist"),
         (["--count", "5", "--plot", "missing/k.png"], "--plot missing/k.png: folder missing does not exist"),
         (["--count", "5", "-o", "-"], "-o: give a file name"),
+        # a program holds 1,000,000 samples of 0.02 s: refused before the run, not after it
+        (["--duration", "25000", "-o", "p.json"], "-o: a feed of 25,000 s (--duration) does not fit one"),
+        (["--count", "100000", "-o", "p.json"], "s (--count) does not fit one sortcell.program/1, which holds at"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_2_with_nothing_written(capsys, tmp_path, monkeypatch, argv, says):

@@ -158,3 +158,46 @@ def test_the_scara_line_runs_verifies_and_stays_within_its_hindsight():
     assert 0 < run.value <= hindsight_value(run) + 1e-9
     data = line_program(run).to_dict()
     assert verify_program(data) == [] and data["summary"]["total_value"] == run.value
+
+
+def test_a_feed_whose_cubes_wait_over_a_km_upstream_runs_and_its_scene_reads_back():
+    """The run's scene places each fed cube speed x arrival time upstream of the belt start: at 10 m/s a
+    150 s feed puts them up to 1.5 km upstream, past the 1 km that bounds the scene's other coordinates."""
+    conveyor = copy.deepcopy(LINE["conveyor"])
+    conveyor["speed"] = 10.0  # too fast to track: every cube is lost, so the run is quick
+    run = run_line(_scene({"rate_per_s": 0.2}, conveyor=conveyor), planner="greedy", seed=1, duration_s=150)
+    start_x, v = conveyor["start_xyz"][0], conveyor["speed"]
+    xs = [c["xyz"][0] for c in run.scene.data["cubes"]]
+    assert min(xs) < -1000  # the case: a cube waits more than a kilometre upstream
+    by_id = {c.id: c for c in run.cubes}
+    for c in run.scene.data["cubes"]:  # the motion law p(t) = xyz + v t d, worked by hand along +x
+        assert c["xyz"][0] == pytest.approx(start_x - v * by_id[c["id"]].t_arrive, abs=1e-9)
+    again = scene_from_dict(json.loads(json.dumps(run.scene.data)), source="run scene")
+    assert [c.id for c in again.cubes] == [c["id"] for c in run.scene.data["cubes"]]
+
+
+def test_the_report_lists_cubes_in_order_of_arrival_with_fixed_cubes_upstream():
+    """A fixed cube 2 m upstream of the belt start arrives after the feed's first cubes (0.03 m/s: at
+    66.7 s); the run lists every cube by its arrival, ties (cubes already on the belt) by position."""
+    start = LINE["conveyor"]["start_xyz"]
+    fixed = [
+        {"id": "late", "material": "metal", "size": 0.025, "xyz": [start[0] - 2.0, start[1], start[2] + 0.0125]},
+        {"id": "near", "material": "wood", "size": 0.025, "xyz": [start[0] + 0.05, start[1], start[2] + 0.0125]},
+        {"id": "far", "material": "wood", "size": 0.025, "xyz": [start[0] + 0.15, start[1], start[2] + 0.0125]},
+    ]
+    run = run_line(_scene(cubes=fixed), planner="greedy", seed=1, duration_s=120)
+    arrivals = [c.t_arrive for c in run.cubes]
+    assert arrivals == sorted(arrivals)
+    ids = [c.id for c in run.cubes]
+    assert ids[:2] == ["far", "near"]  # on the belt at t = 0: the most downstream first
+    assert ids.index("late") > ids.index("f1")
+    assert next(c for c in run.cubes if c.id == "late").t_arrive == pytest.approx(2.0 / 0.03)
+
+
+def test_the_program_length_the_line_refuses_past_is_the_program_formats_own():
+    from app.line.engine import LINE_TRAJECTORY_DT, PROGRAM_MAX_SAMPLES
+    from app.paths import SCHEMAS_DIR
+
+    trajectory = json.loads((SCHEMAS_DIR / "program.schema.json").read_text())["properties"]["trajectory"]
+    assert trajectory["properties"]["t"]["maxItems"] == PROGRAM_MAX_SAMPLES
+    assert trajectory["properties"]["t"]["items"]["maximum"] >= (PROGRAM_MAX_SAMPLES - 1) * LINE_TRAJECTORY_DT

@@ -291,3 +291,18 @@ def test_a_pick_the_interlock_delays_makes_the_coordinated_line_plan_again():
     programs = {rid: p.to_dict() for rid, p in line_programs(run).items()}  # what was handed out is real
     assert all(verify_program(prog, source=rid) == [] for rid, prog in programs.items())
     assert check_cell_programs(run.scene.data, programs) == []
+
+
+def test_an_arm_that_sweeps_through_another_robots_frame_is_refused_before_the_run():
+    """r2 moved 0.35 m upstream (bins with it): their bases stand apart at rest, but r1's wrist, reaching
+    downstream along the belt, passes through r2's base column. Refused when the line is built, naming both
+    robots and both parts; the scene's own layout (0.7 m apart) is not."""
+    data = copy.deepcopy(LINE2)
+    second = data["robots"][1]
+    second["base_xyz"][0] -= 0.35
+    for b in second["bins"]:
+        b["center_xyz"][0] -= 0.35
+    with pytest.raises(SceneError, match=r"robots\[1\] \(r2\): robot r1's arm \(wrist:.*\) passes through robot "
+                                         r"r2's frame \(base_link:.*\) on its way to the belt"):  # fmt: skip
+        run_line(scene_from_dict(data, source="close.json"), planner="greedy", count=3)
+    assert len(run_line(scene_from_dict(LINE2, source="line-2.json"), planner="greedy", count=3).cubes) == 3

@@ -329,6 +329,8 @@ THREE_JOINT_URDF = """<?xml version="1.0"?>
         (lambda f: _edit(f, kinematic_type="delta"), "robot.json: kinematic_type: must be one of"),
         (lambda f: _edit(f, tool_frame="flange"), 'robot.json: tool_frame: "flange" is not a link'),
         (lambda f: (f / "robot.urdf").unlink(), "robot.urdf: cannot parse URDF"),
+        # cut short: yourdfpy would log the parse error and read a partial model on, which placo refuses
+        (lambda f: _cut(f / "robot.urdf"), "robot.urdf: cannot parse URDF: no element found: line"),
     ],
     ids=[
         "three-joints",
@@ -339,6 +341,7 @@ THREE_JOINT_URDF = """<?xml version="1.0"?>
         "unknown-type",
         "no-such-tool",
         "no-urdf",
+        "cut-urdf",
     ],
 )
 def test_a_broken_users_robot_folder_gives_one_line_naming_the_file_and_field(tmp_path, break_it, needle):
@@ -346,6 +349,11 @@ def test_a_broken_users_robot_folder_gives_one_line_naming_the_file_and_field(tm
     folder = _user_copy(tmp_path / "cells", "scara4", "my_scara")
     break_it(folder)
     _assert_one_line_error(sortcell("simulate", "--scene", str(_user_scene(tmp_path, "my_scara"))), needle)
+
+
+def _cut(urdf: Path) -> None:
+    text = urdf.read_text()
+    urdf.write_text(text[: text.rindex("</robot>")])
 
 
 def _edit(folder: Path, **changes) -> None:

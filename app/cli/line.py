@@ -166,6 +166,10 @@ def line_once(args: argparse.Namespace, scene) -> int:
     from app.line.report import line_report, plot_line, summary_table
     from app.programs.format import Program
 
+    if args.output:
+        from app.line.engine import check_program_fits
+
+        check_program_fits(scene, seed=args.seed, duration_s=args.duration, count=args.count)
     run = run_with_progress(args, scene, args.policy, "line")
     several = len(run.robots) > 1
     hindsight = line_hindsight(run) if args.hindsight else None

@@ -36,6 +36,7 @@ FLAG_OF = {
     "kpi": "--plot-kpi",
     "axis": "--plot-axis",
     "target": "--target",
+    "output": "-o",
 }
 
 DESCRIPTION = """\

@@ -49,6 +49,7 @@ from app.world.feed import arrival_time, cube_dict, detect_time, stream
 from app.world.scene import Cube, Scene
 
 LINE_TRAJECTORY_DT = 0.02  # s: a 10-minute run's program stays a few MB (README, "The line")
+PROGRAM_MAX_SAMPLES = 1_000_000  # sortcell.program/1 holds at most this many trajectory samples
 MAX_DURATION_S = 86_400.0  # a day: a longer run is a mistake, not a question
 MAX_COUNT = 100_000
 SEED_MODULUS = 2**63  # planner seeds are seed + replan number, kept within what a seed may be
@@ -223,6 +224,29 @@ def check_run_limits(
         raise SceneError(Argument("seed"), f": must be 0 or more, got {seed}")
     if seed is not None and seed >= SEED_MODULUS:
         raise SceneError(Argument("seed"), f": must be at most 2^63 - 1, got {seed}")
+
+
+def check_program_fits(
+    scene: Scene, *, seed: int | None = None, duration_s: float | None = None, count: int | None = None
+) -> None:
+    """Refuse, before the run, a feed too long for the run's programs (`line -o`): a working robot's program
+    spans the feed, and sortcell.program/1 holds at most PROGRAM_MAX_SAMPLES samples of LINE_TRAJECTORY_DT
+    (20,000 s). The feed's length is `duration_s`, or the arrival of the count-th cube of the stream."""
+    limit = (PROGRAM_MAX_SAMPLES - 1) * LINE_TRAJECTORY_DT
+    feed_s, by = (float(duration_s), Argument("duration")) if duration_s is not None else (0.0, Argument("count"))
+    if duration_s is None and count is not None and scene.feed is not None:
+        from app.world.grid import grid_dt_for
+        from app.world.robot import load_robot
+
+        grid_dt = min(grid_dt_for(load_robot(r.model)) for r in scene.robots)
+        fed = stream(scene, seed=seed, count=count, grid_dt=grid_dt)
+        feed_s = arrival_time(scene, fed[-1]) if fed else 0.0
+    if feed_s > limit:
+        holds = f"{PROGRAM_MAX_SAMPLES:,} samples of {LINE_TRAJECTORY_DT:g} s ({limit:,.0f} s)"
+        raise SceneError(
+            Argument("output"), f": a feed of {feed_s:,.0f} s (", by, ") does not fit one sortcell.program/1, "
+            f"which holds at most {holds}: feed less, or leave out ", Argument("output"),
+        )  # fmt: skip
 
 
 class _Line:
@@ -420,7 +444,9 @@ class _Line:
     def result(self, wall0: float) -> LineRun:
         """The run as a LineRun (`wall0`: perf_counter at its start)."""
         arms, fed, scene = self.arms, self.fed, self.scene
-        cubes = tuple(self.outcomes[c.id] for c in fed)
+        # In order of arrival: fixed cubes upstream of the belt start arrive among the fed ones.
+        arrival = sorted(range(len(fed)), key=lambda i: (self.t_arrive[i], i))
+        cubes = tuple(self.outcomes[fed[i].id] for i in arrival)
         sim_s = max(
             [*(a.finishes[-1] if a.finishes else 0.0 for a in arms), *(c.t_outcome for c in cubes)], default=0.0
         )
@@ -551,9 +577,10 @@ def check_layout(scene: Scene, settings: ProblemSettings | None = None) -> list[
 
 
 def _check_bodies(scene: Scene, reached: list[tuple[Problem, np.ndarray]]) -> None:
-    """Refuse two robots whose bodies overlap at rest (home), and a bin one robot's arm passes through
-    on its way (the poses of its probe picks: both MoveJs of picks across the belt, from every source)."""
-    from app.world.collision import Body, bodies_overlap_at, distance_to_box
+    """Refuse two robots whose bodies overlap at rest (home), an arm that passes through another robot's
+    frame (the links no joint moves) and a bin one robot's arm passes through, on its way (the poses of its
+    probe picks: both MoveJs of picks across the belt, from every source)."""
+    from app.world.collision import Body, bodies_overlap_at, distance_to_box, distance_to_frame
 
     bodies = [
         Body(
@@ -571,6 +598,17 @@ def _check_bodies(scene: Scene, reached: list[tuple[Problem, np.ndarray]]) -> No
                 raise SceneError(
                     f"{scene.source}: robots[{b}] ({scene.robots[b].id}): its body overlaps robot "
                     f"{scene.robots[a].id}'s at rest (both at home)"
+                )
+    for a, (body, (_, poses)) in enumerate(zip(bodies, reached, strict=True)):
+        for b, other in enumerate(bodies):
+            if b == a:
+                continue
+            d, (part_a, part_b) = distance_to_frame(body, poses, other)
+            if len(d) and float(d.min()) < 0:
+                raise SceneError(
+                    f"{scene.source}: robots[{b}] ({scene.robots[b].id}): robot {scene.robots[a].id}'s arm "
+                    f"({part_a}) passes through robot {scene.robots[b].id}'s frame ({part_b}) on its way to "
+                    f"the belt ({-float(d.min()) * 1e3:.0f} mm deep)"
                 )
     for a, (body, (pr, poses)) in enumerate(zip(bodies, reached, strict=True)):
         points = pr.kin.arm_points(poses).reshape(-1, 3)

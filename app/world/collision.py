@@ -215,6 +215,14 @@ class Body:
         self._centers = np.array([s.center_shape for s in self.link_shapes]).reshape(-1, 3)
         self.radii = np.array([s.radius for s in self.link_shapes])
 
+    def fixed_links(self) -> set[str]:
+        """The links no joint moves: the root and what hangs from it by fixed joints only."""
+        out = {self._root}
+        for j in self._joints:  # parents before children
+            if j.type == "fixed" and j.parent in out:
+                out.add(j.child)
+        return out
+
     def _q(self, q: np.ndarray) -> np.ndarray:
         q = np.asarray(q, dtype=float)
         if q.ndim == 1:
@@ -415,6 +423,23 @@ def min_distance(
     d, ia, ib = _nearest(posed_a, posed_b, exact_below)
     if not len(d) or not posed_a.names or not posed_b.names:
         return d, ("", "")
+    m = int(np.argmin(d))
+    return d, (posed_a.name(int(ia[m]), m), posed_b.name(int(ib[m]), m))
+
+
+def distance_to_frame(a: Body, q_a: np.ndarray, b: Body) -> tuple[np.ndarray, tuple[str, str]]:
+    """Per sample of a's joints q_a (M, n_a) the smallest signed distance (M,) m from a to b's frame: the
+    shapes of b's links that no joint moves (its base, column or gantry frame), which stand where b stands
+    whatever b does. Also the names of the nearest pair (of a, of b). Negative where a passes through it."""
+    q_a = a._q(q_a)
+    posed_a = a._posed(q_a)
+    posed_b = b._posed(np.zeros((len(q_a), len(b.joint_names))))
+    standing = b.fixed_links()
+    moving = [k for k, s in enumerate(b.link_shapes) if s.link not in standing]
+    posed_b.present[:, moving] = False  # the links b's joints move are the interlock's concern, not this
+    d, ia, ib = _nearest(posed_a, posed_b, 0.0)
+    if not len(d) or len(moving) == len(b.link_shapes):
+        return np.full(len(q_a), math.inf), ("", "")
     m = int(np.argmin(d))
     return d, (posed_a.name(int(ia[m]), m), posed_b.name(int(ib[m]), m))
 

@@ -6,11 +6,13 @@ the URDF's joints and axes is checked here when the robot loads, or "placo" (the
 
 from __future__ import annotations
 
+import logging
 import math
 import re
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TypeGuard
+from xml.etree import ElementTree
 
 import numpy as np
 
@@ -158,8 +160,15 @@ def load_robot(name: str, robots_dir: Path = ROBOTS_DIR, *, relative_to: Path | 
         raise RobotError(f"{where}: urdf: must be a path inside the robot's folder, got {shown(str(urdf_name))}")
     urdf_path = directory / urdf_name
     try:
+        # Strictly first: yourdfpy logs a parse error and reads on in recovery mode, handing over a
+        # partial model that placo then refuses with a traceback.
+        ElementTree.parse(urdf_path)
+    except (ElementTree.ParseError, OSError) as exc:
+        raise RobotError(f"{urdf_path}: cannot parse URDF: {' '.join(str(exc).split())[:200]}") from None
+    try:
         import yourdfpy  # here, not at import: the command line's start-up stays light
 
+        logging.getLogger("yourdfpy").addHandler(logging.NullHandler())  # its messages are not ours to print
         urdf = yourdfpy.URDF.load(str(urdf_path), load_meshes=False, build_collision_scene_graph=False)
     except Exception as exc:  # yourdfpy raises many kinds; all mean "unusable URDF"
         reason = " ".join(str(exc).split())  # one line, whatever the XML parser said

@@ -599,11 +599,16 @@ def _check_bodies(scene: Scene, reached: list[tuple[Problem, np.ndarray]]) -> No
                     f"{scene.source}: robots[{b}] ({scene.robots[b].id}): its body overlaps robot "
                     f"{scene.robots[a].id}'s at rest (both at home)"
                 )
-    for a, (body, (_, poses)) in enumerate(zip(bodies, reached, strict=True)):
-        for b, other in enumerate(bodies):
-            if b == a:
-                continue
-            d, (part_a, part_b) = distance_to_frame(body, poses, other)
+    frames = [_frame_spheres(body) for body in bodies]
+    for a, (body, (pr, poses)) in enumerate(zip(bodies, reached, strict=True)):
+        points = pr.kin.arm_points(poses).reshape(-1, 3)
+        lo, hi = points.min(axis=0) - NEAR_M, points.max(axis=0) + NEAR_M
+        for b, frame_of in enumerate(bodies):
+            centres, radii = frames[b]
+            near = (centres + radii[:, None] >= lo).all(axis=1) & (centres - radii[:, None] <= hi).all(axis=1)
+            if b == a or not near.any():
+                continue  # the other's frame stands far from everywhere this arm goes: coal need not look
+            d, (part_a, part_b) = distance_to_frame(body, poses, frame_of)
             if len(d) and float(d.min()) < 0:
                 raise SceneError(
                     f"{scene.source}: robots[{b}] ({scene.robots[b].id}): robot {scene.robots[a].id}'s arm "
@@ -626,6 +631,18 @@ def _check_bodies(scene: Scene, reached: list[tuple[Problem, np.ndarray]]) -> No
                         f"{scene.source}: robots[{b}].bins[{n}]: robot {scene.robots[a].id}'s arm passes "
                         f"through robot {other.id}'s {bn.material} bin on its way to the belt"
                     )
+
+
+def _frame_spheres(body: Any) -> tuple[np.ndarray, np.ndarray]:
+    """World centres (S, 3) and radii (S,) m of the bounding spheres of a body's frame (the shapes of the links
+    no joint moves: where they stand does not depend on the joints)."""
+    standing = body.fixed_links()
+    shapes = [s for s in body.link_shapes if s.link in standing]
+    links = body.link_poses(np.zeros(len(body.joint_names)))
+    centres = [
+        (links[s.link][0] @ s.T_link_shape @ np.append(s.center_shape, 1.0))[:3] for s in shapes
+    ]  # fmt: skip
+    return np.array(centres).reshape(-1, 3), np.array([s.radius for s in shapes], dtype=float)
 
 
 def line_simulation(run: LineRun, robot_id: str, *, dt: float = LINE_TRAJECTORY_DT) -> Simulation:

@@ -169,7 +169,10 @@ def load_robot(name: str, robots_dir: Path = ROBOTS_DIR, *, relative_to: Path | 
         import yourdfpy  # here, not at import: the command line's start-up stays light
 
         logging.getLogger("yourdfpy").addHandler(logging.NullHandler())  # its messages are not ours to print
-        urdf = yourdfpy.URDF.load(str(urdf_path), load_meshes=False, build_collision_scene_graph=False)
+        # the joints and links are all a robot model reads: no scene graph (a tenth of the time)
+        urdf = yourdfpy.URDF.load(
+            str(urdf_path), load_meshes=False, build_scene_graph=False, build_collision_scene_graph=False
+        )
     except Exception as exc:  # yourdfpy raises many kinds; all mean "unusable URDF"
         reason = " ".join(str(exc).split())  # one line, whatever the XML parser said
         raise RobotError(f"{urdf_path}: cannot parse URDF: {reason[:200]}") from None

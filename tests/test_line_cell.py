@@ -306,3 +306,21 @@ def test_an_arm_that_sweeps_through_another_robots_frame_is_refused_before_the_r
                                          r"r2's frame \(base_link:.*\) on its way to the belt"):  # fmt: skip
         run_line(scene_from_dict(data, source="close.json"), planner="greedy", count=3)
     assert len(run_line(scene_from_dict(LINE2, source="line-2.json"), planner="greedy", count=3).cubes) == 3
+
+
+@pytest.mark.slow
+def test_past_its_window_the_coordinated_planner_plans_the_40_cubes_that_leave_first_and_its_picks_are_real():
+    """8 cubes/s seen at the belt start: more than 40 cubes are known at once, so a replan plans over the 40
+    that leave first; what it hands out still replays, keeps apart and adds up."""
+    from app.line.engine import line_programs
+    from app.line.policy import COORDINATED_CUBES
+    from app.verify.cell import check_cell_programs
+
+    data = copy.deepcopy(LINE2)
+    data["feed"]["rate_per_s"], data["camera"] = 8.0, {"at_m": 0.0}
+    run = run_line(scene_from_dict(data, source="dense.json"), policy="coordinated", seed=2, duration_s=12)
+    assert max(run.replan_cubes) == COORDINATED_CUBES == 40
+    assert sum(n == 40 for n in run.replan_cubes) >= 3
+    programs = {rid: p.to_dict() for rid, p in line_programs(run).items()}
+    assert check_cell_programs(run.scene.data, programs) == []
+    assert sum(p["summary"]["total_value"] for p in programs.values()) == pytest.approx(run.value)

@@ -14,6 +14,8 @@ from app.line.report import (
     line_report,
     replan_stats,
     report_schema_error,
+    robot_kpis,
+    span_s,
     summary_table,
 )
 from app.paths import SCENES_DIR
@@ -145,6 +147,54 @@ def test_kpis_of_a_hand_made_log_are_the_ones_worked_out_by_hand():
         "fed": 0, "fed_value": 0.0, "sorted": 0, "value": 0.0, "lost": 0, "lost_value": 0.0, "recovery": None
     }  # fmt: skip
     assert k["per_material"]["metal"]["recovery"] == 1.0
+
+
+# Two robots: r1 sorts f1 (3 points) and f3 (1), r2 sorts f4 (2); f2 is lost last, at 40 s.
+LOG2 = [
+    {**LOG[0]},
+    {**LOG[1], "t_outcome": 40.0},
+    {**LOG[2]},
+    {"id": "f4", "material": "wood", "value": 2.0, "t_arrive": 6.0, "t_detect": 9.0, "outcome": "sorted",
+     "robot": "r2", "t_grip": 14.0, "t_release": 18.0, "t_free": 19.0, "t_busy_s": 4.0, "t_outcome": 18.0},
+]  # fmt: skip
+
+
+def test_each_robots_kpis_of_a_hand_made_log_are_the_ones_worked_out_by_hand():
+    r1, r2 = robot_kpis(
+        LOG2, [("r1", "scara4", "trapezoid"), ("r2", "gantry4", "jerk")], ["plastic", "wood", "metal"]
+    )
+    # span: the loss at 40 s is the log's last event, past every t_free (30 s)
+    assert span_s(LOG2) == 40.0
+    assert (r1["id"], r1["model"], r1["motion"], r1["sorted"], r1["value"]) == (
+        "r1",
+        "scara4",
+        "trapezoid",
+        2,
+        4.0,
+    )
+    assert r1["share_of_value"] == pytest.approx(4 / 6) and r2["share_of_value"] == pytest.approx(2 / 6)
+    assert r1["picks_per_min"] == pytest.approx(3.0) and r2["picks_per_min"] == pytest.approx(1.5)
+    assert r1["value_per_min"] == pytest.approx(6.0) and r2["value_per_min"] == pytest.approx(3.0)
+    assert (r1["busy_s"], r2["busy_s"]) == (15.0, 4.0)
+    assert r1["utilisation"] == pytest.approx(15 / 40) and r2["utilisation"] == pytest.approx(4 / 40)
+    assert r1["per_material"] == {"plastic": 1, "wood": 0, "metal": 1}
+    assert r2["per_material"] == {"plastic": 0, "wood": 1, "metal": 0}
+    assert kpi(LOG2, robots=2)["utilisation"] == pytest.approx(19 / 80)  # the line: the span times two robots
+
+
+def test_the_span_of_a_log_that_ends_on_a_loss_or_loses_everything_is_its_last_outcome():
+    lost = [{**c, "outcome": "lost", "robot": None, "t_grip": None, "t_release": None, "t_free": None,
+             "t_busy_s": 0.0} for c in LOG2]  # fmt: skip
+    assert span_s(lost) == 40.0
+    k = kpi(lost, robots=2)
+    assert (k["sorted"], k["value"], k["recovery"], k["picks_per_min"], k["utilisation"]) == (
+        0,
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+    )
+    assert span_s([]) == 0.0 and kpi([])["picks_per_min"] is None
 
 
 def test_the_series_of_a_hand_made_log_are_the_ones_worked_out_by_hand():

@@ -34,9 +34,15 @@ def test_a_run_folder_holds_one_program_per_robot_and_a_manifest_that_verifies(r
 
 
 @pytest.mark.slow
-def test_a_program_of_the_run_verifies_alone(run_dir):
+def test_a_program_of_the_run_alone_is_refused_for_the_cubes_it_says_another_robot_took(run_dir):
+    """r2's program lists the cubes r1 grips (summary.taken_elsewhere); alone, nothing can show that r1
+    really took them, so verify refuses to exempt them and points to the run's manifest, which verifies."""
     out, _ = run_dir
-    assert sortcell("verify", str(out / "r2.json")).returncode == 0
+    alone = sortcell("verify", str(out / "r2.json"))
+    assert alone.returncode == 1 and "Traceback" not in alone.stderr + alone.stdout
+    lines = (alone.stdout + alone.stderr).strip().splitlines()
+    assert len(lines) == 1 and "summary.taken_elsewhere" in lines[0] and "cell.json" in lines[0], lines
+    assert sortcell("verify", str(out / "cell.json")).returncode == 0
 
 
 @pytest.mark.slow

@@ -159,7 +159,7 @@ def test_every_robots_program_replays_alone_and_the_programs_keep_apart_and_agre
     run = run_line(line2, planner="greedy" if policy == "independent" else "ga", policy=policy, seed=3, count=25)
     programs = {rid: p.to_dict() for rid, p in line_programs(run).items()}
     for rid, prog in programs.items():
-        assert verify_program(prog, source=rid) == [], rid
+        assert verify_program(prog, source=rid, in_cell=True) == [], rid  # as the cell manifest's check replays it
         assert prog["summary"]["picked"] == [c for c in run.order if c in set(run.robot_run(rid).order)]
         others = {c.id for c in run.cubes if c.outcome == "sorted" and c.robot != rid}
         assert {t["cube"] for t in prog["summary"]["taken_elsewhere"]} == others
@@ -289,7 +289,7 @@ def test_a_pick_the_interlock_delays_makes_the_coordinated_line_plan_again():
     assert run.zones and run.zone_waits > 0
     assert len(run.replan_ms) > 1 and run.plans_kept > 0
     programs = {rid: p.to_dict() for rid, p in line_programs(run).items()}  # what was handed out is real
-    assert all(verify_program(prog, source=rid) == [] for rid, prog in programs.items())
+    assert all(verify_program(prog, source=rid, in_cell=True) == [] for rid, prog in programs.items())
     assert check_cell_programs(run.scene.data, programs) == []
 
 

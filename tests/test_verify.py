@@ -1209,3 +1209,173 @@ def test_a_cube_counts_until_it_leaves_the_belt_within_1_us(empty_program, left,
     belt = data["scene"]["conveyor"]
     belt["length"] = c9["xyz"][0] - belt["start_xyz"][0] - belt["speed"] * left
     assert bool(verify_program(data)) == reported
+
+
+# ----------------------------------------------------------------- summary.taken_elsewhere, alone
+def _ghost_over_c1(data, taller):
+    """A cube around c1, `taller` m taller: the tool coming down onto c1 drives that far into it."""
+    c1 = next(c for c in data["scene"]["cubes"] if c["id"] == "c1")
+    ghost = {"id": "ghost", "material": "metal", "xyz": list(c1["xyz"]), "size": c1["size"] + taller}
+    ghost["xyz"][2] += taller / 2  # resting on the belt as c1 does
+    data["scene"]["cubes"].append(ghost)
+
+
+def test_a_phantom_taken_elsewhere_in_a_lone_program_exempts_nothing_and_is_refused(paper_program, tmp_path):
+    """Issue 20: an entry naming a robot the scene does not have hid a 28 mm dip into a cube, even with --scene."""
+    data = copy.deepcopy(paper_program)
+    _ghost_over_c1(data, 0.028)
+    dips = verify_program(data)
+    assert len(dips) == 1 and re.match(
+        r"clearance: at t=.* the tool is 28\.0 mm below the top face of cube ghost", dips[0]
+    )
+    data["summary"]["taken_elsewhere"] = [{"cube": "ghost", "robot": "r9", "t_grip": 0.0}]
+    refused = (
+        "taken: summary.taken_elsewhere: says other robots grip 1 of its cubes (ghost by r9), which a program "
+        "alone cannot show, so none leaves the belt for it: verify the run's cell manifest (cell.json) instead"
+    )
+    assert verify_program(data) == [refused, *dips]
+    scene = _write(tmp_path, data["scene"], "scene.json")  # the program's own scene is the real one
+    assert verify_file(_write(tmp_path, data), scene=scene) == (EXIT_INVALID, [refused, *dips])
+    assert verify_program(data, in_cell=True) == []  # in a cell the entry counts: the manifest's check holds it
+
+
+def test_any_taken_elsewhere_entry_in_a_lone_program_is_one_failed_check(paper_program):
+    data = copy.deepcopy(paper_program)
+    entries = [{"cube": c, "robot": "r2", "t_grip": 1.0 + k} for k, c in enumerate(("c5", "c6", "c8", "c9"))]
+    data["summary"]["taken_elsewhere"] = entries  # the cubes it skips: nothing else looks wrong
+    assert verify_program(data, in_cell=True) == []
+    assert verify_program(data) == [
+        "taken: summary.taken_elsewhere: says other robots grip 4 of its cubes (c5 by r2, c6 by r2, c8 by r2 "
+        "and 1 more), which a program alone cannot show, so none leaves the belt for it: verify the run's cell "
+        "manifest (cell.json) instead"
+    ]
+
+
+# ------------------------------------------------------------------ the trajectory's samples, by numpy
+SAMPLE_TAMPERS = {
+    "t-text": (lambda d: d["trajectory"]["t"].__setitem__(12, "x"), 'trajectory.t[12]: must be a number, got "x"'),
+    "t-bool": (lambda d: d["trajectory"]["t"].__setitem__(7, True), "trajectory.t[7]: must be a number, got true"),
+    "t-null": (lambda d: d["trajectory"]["t"].__setitem__(3, None), "trajectory.t[3]: must be a number, got null"),
+    "t-negative": (
+        lambda d: d["trajectory"]["t"].__setitem__(40, -0.5),
+        "trajectory.t[40]: must be at least 0, got -0.5",
+    ),
+    "t-past-a-day": (
+        lambda d: d["trajectory"]["t"].__setitem__(9, 86400.5),
+        "trajectory.t[9]: must be at most 86400",
+    ),
+    "q-row-number": (
+        lambda d: d["trajectory"]["q"].__setitem__(5, 1.0),
+        "trajectory.q[5]: must be an array, got 1.0",
+    ),
+    "q-row-empty": (
+        lambda d: d["trajectory"]["q"].__setitem__(6, []),
+        "trajectory.q[6]: must hold at least 1 items",
+    ),
+    "q-row-long": (
+        lambda d: d["trajectory"]["q"].__setitem__(8, [0.0] * 33),
+        "trajectory.q[8]: must hold at most 32",
+    ),
+    "q-text": (
+        lambda d: d["trajectory"]["q"][12].__setitem__(2, "x"),
+        'trajectory.q[12][2]: must be a number, got "x"',
+    ),
+    "q-high": (
+        lambda d: d["trajectory"]["q"][30].__setitem__(1, 1000.5),
+        "trajectory.q[30][1]: must be at most 1000, got",
+    ),
+    "q-low": (
+        lambda d: d["trajectory"]["q"][31].__setitem__(0, -1001),
+        "trajectory.q[31][0]: must be at least -1000, got",
+    ),
+    "q-bool": (
+        lambda d: d["trajectory"]["q"][2].__setitem__(3, False),
+        "trajectory.q[2][3]: must be a number, got false",
+    ),
+    "q-huge-int": (
+        lambda d: d["trajectory"]["q"][4].__setitem__(0, 10**400),
+        "trajectory.q[4][0]: must be at most 1000",
+    ),
+    # two bad samples: the schema pass names the shallower field first, then the first by path
+    "value-then-time": (
+        lambda d: (d["trajectory"]["q"][1].__setitem__(0, "x"), d["trajectory"]["t"].__setitem__(50, "y")),
+        "trajectory.t[50]: must be a number",
+    ),
+    "time-then-row": (
+        lambda d: (d["trajectory"]["t"].__setitem__(2, "y"), d["trajectory"]["q"].__setitem__(60, "r")),
+        "trajectory.q[60]: must be an array",
+    ),
+    "two-values": (
+        lambda d: (d["trajectory"]["q"][70].__setitem__(0, "x"), d["trajectory"]["q"][20].__setitem__(3, "z")),
+        "trajectory.q[20][3]: must be a number",
+    ),
+    "rest-first": (  # the whole schema pass named trajectory.t[5] (shallower); the rest is checked first now
+        lambda d: (d["trajectory"]["t"].__setitem__(5, "y"), d["instructions"][0]["q"].__setitem__(1, "x")),
+        'instructions[0].q[1]: must be a number, got "x"',
+    ),
+}
+
+
+@pytest.mark.parametrize("name", SAMPLE_TAMPERS)
+def test_a_bad_trajectory_sample_is_named_as_the_schema_pass_names_it(paper_program, name):
+    from app.io.strict_json import schema_error
+    from app.programs.format import SCHEMA_PATH, ProgramError, validate_program
+
+    tamper, expected = SAMPLE_TAMPERS[name]
+    data = copy.deepcopy(paper_program)
+    tamper(data)
+    with pytest.raises(ProgramError) as caught:
+        validate_program(data, source="p.json")
+    assert str(caught.value).startswith(f"p.json: {expected}")
+    if name != "rest-first":  # the samples are checked after the rest: only there may the two passes' order differ
+        assert str(caught.value) == f"p.json: {schema_error(SCHEMA_PATH, data)}"  # the whole schema pass's words
+
+
+def test_a_bad_sample_in_a_file_is_exit_2_in_one_line(paper_program, tmp_path):
+    data = copy.deepcopy(paper_program)
+    data["trajectory"]["q"][12][2] = 1000.5
+    path = _write(tmp_path, data)
+    assert verify_file(path) == (
+        EXIT_MALFORMED,
+        [f"{path}: trajectory.q[12][2]: must be at most 1000, got 1000.5"],
+    )
+
+
+def test_too_many_samples_are_refused_before_any_is_checked(paper_program):
+    from app.programs.format import ProgramError, validate_program
+
+    data = copy.deepcopy(paper_program)
+    data["trajectory"]["t"] = [0.0] * 1_000_001
+    data["trajectory"]["q"] = [data["trajectory"]["q"][0]] * 1_000_001
+    with pytest.raises(ProgramError, match=r"^p: trajectory\.q: must hold at most 1000000 items, got 1000001$"):
+        validate_program(data, source="p")
+
+
+def test_the_schema_pass_never_sees_more_than_one_sample_of_a_valid_program(paper_program, monkeypatch):
+    import app.programs.format as fmt
+
+    seen, original = [], fmt.schema_error
+
+    def counting(path, data, **kwargs):
+        if path == fmt.SCHEMA_PATH:
+            seen.append((len(data["trajectory"]["t"]), len(data["trajectory"]["q"])))
+        return original(path, data, **kwargs)
+
+    monkeypatch.setattr(fmt, "schema_error", counting)
+    fmt.validate_program(copy.deepcopy(paper_program))
+    assert seen == [(1, 1)] and len(paper_program["trajectory"]["t"]) > 100
+
+
+@pytest.mark.parametrize("name", ["t-text", "q-row-long", "q-high", "two-values"])
+def test_without_the_numpy_check_the_schema_pass_gives_the_same_line(paper_program, monkeypatch, name):
+    import app.programs.format as fmt
+
+    tamper, expected = SAMPLE_TAMPERS[name]
+    data = copy.deepcopy(paper_program)
+    tamper(data)
+    with pytest.raises(fmt.ProgramError) as fast:
+        fmt.validate_program(data)
+    monkeypatch.setattr(fmt, "_sample_rules", lambda: None)  # a schema whose sample rules it does not know
+    with pytest.raises(fmt.ProgramError) as slow:
+        fmt.validate_program(data)
+    assert str(fast.value) == str(slow.value) and expected in str(slow.value)

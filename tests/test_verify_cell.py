@@ -14,7 +14,7 @@ from app.planning.problem import Problem
 from app.planning.schedule import simulate
 from app.programs.compile import compile_program
 from app.programs.format import ProgramError
-from app.verify import EXIT_INVALID, EXIT_MALFORMED, EXIT_VALID, UsageError, verify_file, verify_program
+from app.verify import EXIT_INVALID, EXIT_MALFORMED, EXIT_VALID, verify_file, verify_program
 from app.verify.cell import CellError, check_cell_programs, projection
 from app.world.scene_file import scene_from_dict
 from tests.support.independence import planner_modules_loaded_by
@@ -131,13 +131,22 @@ def _approach_start(program, cube):
 
 
 # ------------------------------------------------------------------------------------------ a valid cell
-def test_a_two_robot_cell_verifies_whole_and_each_program_alone(tmp_path):
+def test_a_two_robot_cell_verifies_whole_and_a_program_of_it_alone_is_refused_for_its_taken_elsewhere(tmp_path):
     programs = cell_programs()
     assert [p["summary"]["picked"] for p in programs.values()] == [["c1", "c3", "c5"], ["c2", "c4", "c6"]]
     path = write_run(tmp_path, programs)
     assert verify_file(path) == (EXIT_VALID, [])
-    for rid in programs:
-        assert verify_file(tmp_path / f"{rid}.json") == (EXIT_VALID, [])
+    for rid, other in (("r1", "r2"), ("r2", "r1")):
+        assert verify_program(programs[rid], in_cell=True) == []  # what the manifest's check replays
+        taken = ", ".join(f"{c} by {other}" for c in ORDERS[other])
+        assert verify_file(tmp_path / f"{rid}.json") == (
+            EXIT_INVALID,
+            [
+                f"taken: summary.taken_elsewhere: says other robots grip 3 of its cubes ({taken}), which a "
+                "program alone cannot show, so none leaves the belt for it: verify the run's cell manifest "
+                "(cell.json) instead"
+            ],
+        )
     assert check_cell_programs(cell_scene(), programs) == []
 
 
@@ -353,14 +362,14 @@ def test_programs_sampled_at_different_dt_are_refused_in_one_line():
 
 
 # --------------------------------------------------------------------------- one program, cubes taken elsewhere
-def test_a_program_that_grips_or_approaches_a_cube_taken_elsewhere_fails_alone():
+def test_a_program_that_grips_or_approaches_a_cube_taken_elsewhere_fails_in_its_cell():
     program = cell_programs()["r2"]
     start = _approach_start(program, "c2")
     for t_grip, approach_late in ((start, True), (start + 2e-6, False)):  # at the approach's start, or just after
         data = copy.deepcopy(program)
         data["summary"]["taken_elsewhere"].append({"cube": "c2", "robot": "r1", "t_grip": t_grip})
         where = f"summary.taken_elsewhere[3] (c2 by r1 at t={t_grip:.3f} s)"
-        lines = verify_program(data)
+        lines = verify_program(data, in_cell=True)
         assert f"taken: {where}: this program grips c2 too, at t={_grip_time(program, 'c2'):.3f} s" in lines
         late = [line for line in lines if "starts an approach onto c2" in line]
         assert late == (
@@ -388,20 +397,22 @@ def test_a_cube_taken_elsewhere_leaves_the_belt_at_its_t_grip():
     program["scene"]["cubes"].append(
         {"id": "ghost", "material": "metal", "xyz": c1["xyz"], "size": c1["size"] + 0.01}
     )
-    lines = verify_program(program)
+    lines = verify_program(program, in_cell=True)
     assert len(lines) == 1 and "below the top face of cube ghost" in lines[0]
     start = _approach_start(program, "c1")
     for t_grip, dips in ((start, False), (_grip_time(program, "c1") + 0.1, True)):
         data = copy.deepcopy(program)
         data["summary"]["taken_elsewhere"].append({"cube": "ghost", "robot": "r2", "t_grip": t_grip})
-        assert (verify_program(data) != []) is dips
+        assert (verify_program(data, in_cell=True) != []) is dips
+        alone = verify_program(data)  # alone, no entry takes a cube off the belt
+        assert [x.split(":")[0] for x in alone] == ["taken", "clearance"] and "cube ghost" in alone[1], alone
 
 
 def test_a_taken_elsewhere_entry_must_name_another_robot_once():
     program = cell_programs()["r1"]
     program["summary"]["taken_elsewhere"].append(dict(program["summary"]["taken_elsewhere"][0]))
     program["summary"]["taken_elsewhere"].append({"cube": "c1", "robot": "r1", "t_grip": 1.0})
-    lines = verify_program(program)
+    lines = verify_program(program, in_cell=True)
     assert any("c2 is listed a second time" in line for line in lines)
     assert any("r1 is this program's own robot" in line for line in lines)
 
@@ -451,13 +462,21 @@ def test_the_cell_checks_import_nothing_of_the_planner_nor_its_model_of_the_worl
     assert planner_modules_loaded_by("app.verify.cell", "app.verify.distance", "app.verify.files") == []
 
 
-def test_a_cell_manifest_takes_no_scene_file(tmp_path):
+def test_a_cell_manifest_verifies_against_the_scene_file_of_its_cell(tmp_path):
     path = write_run(tmp_path)
-    with pytest.raises(UsageError) as caught:
-        verify_file(path, scene=DATA_ROOT / "scenes" / "line-2.json")
-    assert str(caught.value) == f"scene: a cell manifest ({path}) carries its own scene; give no scene"
-    assert caught.value.worded({"scene": "--scene"}) == (
-        f"--scene: a cell manifest ({path}) carries its own scene; give no --scene"
+    real = tmp_path / "two-scara.json"
+    real.write_text(json.dumps(cell_scene()))
+    assert verify_file(path, scene=real) == (EXIT_VALID, [])
+    moved = cell_scene()
+    moved["robots"][1]["bins"][2]["center_xyz"][1] -= 0.01  # r2's metal bin
+    real.write_text(json.dumps(moved))
+    code, lines = verify_file(path, scene=real)
+    assert (code, lines) == (
+        EXIT_INVALID,
+        [
+            "r2: scene: bins[metal].center_xyz: [1.22, -0.14, 0.03] in the program, [1.22, -0.15, 0.03] in "
+            f"{real} (robot r2)"
+        ],
     )
 
 

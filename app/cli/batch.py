@@ -140,5 +140,10 @@ def plan_arguments(p: argparse.ArgumentParser) -> None:
 
 def verify_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("program", help="a sortcell.program/1 JSON file, or a cell manifest (sortcell.cell/1)")
-    p.add_argument("--scene", default=None, help="the real scene file: the program's cell must match it")
+    p.add_argument(
+        "--scene",
+        default=None,
+        help="the real scene file: the program's cell must match it (a line scene: the run's robots, belt, "
+        "camera and the cubes of its feed's stream; with a cell manifest, each robot's program)",
+    )
     p.set_defaults(func=cmd_verify)

@@ -12,6 +12,7 @@ import copy
 import json
 import math
 from dataclasses import dataclass
+from functools import cache
 from pathlib import Path
 from typing import IO, Any
 
@@ -184,12 +185,91 @@ def _first_non_finite(node: Any, field: str) -> str | None:
     return None
 
 
+# The trajectory's samples are most of a program (31,000 of them in 10 minutes of a line), and a JSON Schema
+# pass over them took over 90 % of verify's time. So the schema checks everything else, with one stand-in
+# sample in trajectory.t and .q, and the samples are checked here with numpy against the same schema's rules
+# (read from it). A bad sample is then put to the schema alone, so its message is the schema pass's own.
+_SAMPLE_KEYWORDS = {"type", "minItems", "maxItems", "items", "minimum", "maximum", "description"}
+_STAND_IN: dict[str, Any] = {"t": 0.0, "q": [0.0]}  # one sample that keeps the rules of t and q
+
+
+@cache
+def _sample_rules() -> tuple[dict[str, Any], dict[str, Any]] | None:
+    """The schema's rules of trajectory.t and .q, or None when they are not the kind the numpy check knows."""
+    traj = json.loads(SCHEMA_PATH.read_text())["properties"]["trajectory"]["properties"]
+    t_rule, q_rule = traj["t"], traj["q"]
+    nodes = [t_rule, t_rule["items"], q_rule, q_rule["items"], q_rule["items"]["items"]]
+    types = [node.get("type") for node in nodes]
+    known = types == ["array", "number", "array", "array", "number"]
+    return (t_rule, q_rule) if known and all(set(node) <= _SAMPLE_KEYWORDS for node in nodes) else None
+
+
+def _numbers_within(values: list[Any], rule: dict[str, Any]) -> np.ndarray:
+    """(N,) bool: which values are numbers (not booleans) within the rule's minimum and maximum."""
+    ok = np.array([isinstance(v, int | float) and not isinstance(v, bool) for v in values], dtype=bool)
+    if not ok.all():
+        values = [v if good else 0.0 for v, good in zip(values, ok, strict=True)]
+    try:
+        x = np.asarray(values, dtype=float)
+    except OverflowError:  # an integer no float holds: compared as it is
+        return ok & np.array([rule["minimum"] <= v <= rule["maximum"] for v in values], dtype=bool)
+    return ok & (x >= rule["minimum"]) & (x <= rule["maximum"])
+
+
+def _first_bad_sample(
+    traj: dict[str, Any], t_rule: dict[str, Any], q_rule: dict[str, Any]
+) -> tuple[str, int] | None:
+    """("t" or "q", index) of the sample the schema pass names first (the shallowest field, then by path)."""
+    t, q = traj["t"], traj["q"]
+    row_rule = q_rule["items"]
+    lengths = np.array([len(row) if isinstance(row, list) else -1 for row in q])
+    bad_rows = np.flatnonzero((lengths < row_rule["minItems"]) | (lengths > row_rule["maxItems"]))
+    if len(bad_rows):  # trajectory.q[m] comes before trajectory.t[m], and both before trajectory.q[m][j]
+        return "q", int(bad_rows[0])
+    bad_t = np.flatnonzero(~_numbers_within(t, t_rule["items"]))
+    if len(bad_t):
+        return "t", int(bad_t[0])
+    bad_values = np.flatnonzero(~_numbers_within([v for row in q for v in row], row_rule["items"]))
+    if len(bad_values):
+        return "q", int(np.searchsorted(np.cumsum(lengths), bad_values[0], side="right"))
+    return None
+
+
+def _schema_problem(data: Any) -> str | None:
+    """program.schema.json's 'field: message' for `data` (None if it conforms), its samples checked by numpy."""
+    traj = data.get("trajectory") if isinstance(data, dict) else None
+    rules = _sample_rules()
+    if rules is None or not isinstance(traj, dict):
+        return schema_error(SCHEMA_PATH, data)
+
+    def with_samples(**samples: list[Any]) -> dict[str, Any]:
+        return {**data, "trajectory": {**traj, **samples}}
+
+    stand_ins = {k: [_STAND_IN[k]] for k in ("t", "q") if isinstance(traj.get(k), list) and traj[k]}
+    problem = schema_error(SCHEMA_PATH, with_samples(**stand_ins))
+    if problem:
+        return problem
+    t_rule, q_rule = rules  # from here on trajectory.t and .q are arrays of at least one sample
+    for key, rule in (("q", q_rule), ("t", t_rule)):  # trajectory.q before trajectory.t, as the schema pass
+        if len(traj[key]) > rule["maxItems"]:
+            return f"trajectory.{key}: must hold at most {rule['maxItems']} items, got {len(traj[key])}"
+    bad = _first_bad_sample(traj, t_rule, q_rule)
+    if bad is None:
+        return None
+    key, m = bad
+    problem = schema_error(SCHEMA_PATH, with_samples(**(stand_ins | {key: [traj[key][m]]})))
+    prefix = f"trajectory.{key}[0]"
+    if problem is None or not problem.startswith(prefix):  # the two checks disagree: the whole schema pass decides
+        return schema_error(SCHEMA_PATH, data)
+    return f"trajectory.{key}[{m}]{problem[len(prefix) :]}"
+
+
 def validate_program(data: Any, *, source: str = "<program>") -> None:
     """Check `data` against program.schema.json and for consistent shapes; raise ProgramError naming the field."""
     bad = _first_non_finite(data, "")
     if bad:
         raise ProgramError(f"{source}: {bad}: must be a finite number")
-    problem = schema_error(SCHEMA_PATH, data)
+    problem = _schema_problem(data)
     if problem:
         raise ProgramError(f"{source}: {problem}")
     problem = schema_error(SCENE_SCHEMA_PATH, data["scene"], root=("scene",))  # its ranges bound what verify sums

@@ -2,7 +2,8 @@
 
 A line with one to four robots along a belt writes one sortcell.program/1 per robot and a manifest,
 cell.json, naming the several-robot scene, each robot's program file and the totals. Each program is
-valid alone (app.verify.program replays it); what only the cell as a whole can show is checked here: every
+replayed by app.verify.program (as part of a cell: its summary.taken_elsewhere is trusted there because it
+is held here to the other programs' grips); what only the cell as a whole can show is checked here: every
 program runs in the projection of the cell's scene for its robot, no cube is gripped by two robots
 nor approached after another robot took it, each program's summary.taken_elsewhere is exactly the
 others' grips, no two robots' bodies (with the cubes they carry) come within the clearance (the
@@ -13,9 +14,7 @@ the planner's model of the world.
 
 from __future__ import annotations
 
-import copy
 import math
-import re
 from pathlib import Path, PurePosixPath
 from typing import Any
 
@@ -26,16 +25,15 @@ from app.io.strict_json import schema_error
 from app.paths import SCHEMAS_DIR
 from app.programs.format import CELL_FORMAT, ProgramError, load_program
 from app.verify.distance import Carried, RobotBody, closest_approach
+from app.verify.line_scene import LineScene, line_difference, read_line_scene, run_seed_of
 from app.verify.program import load_model, verify_program
 from app.verify.replay import TIME_TOL
-from app.verify.scene import read_scene, scene_difference
+from app.verify.scene import projection_of, read_scene, robots_of, scene_difference
 
 CELL_SCHEMA = SCHEMAS_DIR / "cell.schema.json"
 # m: the cell's stated clearance, the least distance robots keep between their bodies (sortcell line
 # plans for it); a manifest may ask for more, never less
 CLEARANCE_M = 0.010
-ROBOT_ID = re.compile(r"[A-Za-z0-9_-]{1,32}")
-MAX_ROBOTS = 4
 CLEARANCE_TOL = 1e-9  # m: float slack on the clearance
 VALUE_TOL = 1e-9  # points: a manifest's value against its programs' summaries
 DT_TOL = 1e-12  # s: programs of one cell share their trajectory's dt
@@ -48,23 +46,7 @@ class CellError(SortCellError):
 # ------------------------------------------------------------------------------------------- scene
 def _robots_of(scene: Any, source: str) -> list[dict[str, Any]]:
     """The robots of a several-robot scene, checked for what a projection needs (ids unique, 1 to 4)."""
-    robots = scene.get("robots") if isinstance(scene, dict) else None
-    if not isinstance(robots, list) or not 1 <= len(robots) <= MAX_ROBOTS:
-        raise CellError(f"{source}: robots: must be a list of 1 to {MAX_ROBOTS} robots")
-    seen: set[str] = set()
-    for k, rob in enumerate(robots):
-        if not isinstance(rob, dict):
-            raise CellError(f"{source}: robots[{k}]: must be an object")
-        rid = rob.get("id")
-        if not isinstance(rid, str) or not ROBOT_ID.fullmatch(rid):
-            raise CellError(f"{source}: robots[{k}].id: must be 1 to 32 letters, digits, _ or -, got {rid!r}")
-        if rid in seen:
-            raise CellError(f"{source}: robots[{k}].id: duplicate robot id {rid!r}")
-        seen.add(rid)
-        for key in ("model", "base_xyz", "base_yaw", "bins"):
-            if key not in rob:
-                raise CellError(f"{source}: robots[{k}].{key}: missing")
-    return robots
+    return robots_of(scene, source, CellError)
 
 
 def projection(scene: dict[str, Any], robot_id: str) -> dict[str, Any]:
@@ -73,14 +55,7 @@ def projection(scene: dict[str, Any], robot_id: str) -> dict[str, Any]:
     The same dict without "robots", with "robot": {"id", "model", "base_xyz", "base_yaw"} and "bins":
     that robot's bins. A deep copy.
     """
-    robots = {r["id"]: r for r in _robots_of(scene, "scene")}
-    if robot_id not in robots:
-        raise CellError(f"scene: robots: no robot {robot_id!r}")
-    rob = robots[robot_id]
-    out = {k: copy.deepcopy(v) for k, v in scene.items() if k != "robots"}
-    out["robot"] = {k: copy.deepcopy(rob[k]) for k in ("id", "model", "base_xyz", "base_yaw")}
-    out["bins"] = copy.deepcopy(rob["bins"])
-    return out
+    return projection_of(scene, robot_id, "scene", CellError)
 
 
 # ------------------------------------------------------------------------------------ across programs
@@ -319,11 +294,40 @@ def _check_totals(manifest: dict[str, Any], programs: dict[str, dict[str, Any]])
     return lines
 
 
-def check_manifest(path: Path, manifest: Any) -> list[str]:
+def _check_against_line(
+    manifest: dict[str, Any], programs: dict[str, dict[str, Any]], files: dict[str, Path], line: LineScene
+) -> list[str]:
+    """Each robot's program against its robot of the line scene, for the stream of the manifest's seed.
+
+    A line program records its run's seed too (planner.seed): it must be the manifest's.
+    """
+    seed, ids, lines = manifest["seed"], [entry["id"] for entry in manifest["robots"]], []
+    for rid in ids:
+        recorded = run_seed_of(programs[rid])
+        if seed is not None and recorded is not None and recorded != seed:
+            lines.append(f"{rid}: planner.seed: {recorded} in the program, but the manifest's seed is {seed}")
+        difference = line_difference(
+            programs[rid],
+            line,
+            seed=seed if seed is not None else recorded,
+            run_robots=ids,
+            source=str(files[rid]),
+        )
+        if difference:
+            lines.append(f"{rid}: {difference}")
+    return lines
+
+
+def check_manifest(
+    path: Path, manifest: Any, *, reference: Any = None, reference_source: str = "<scene>"
+) -> list[str]:
     """Failures of a cell manifest (sortcell.cell/1, parsed from `path`) and every program it lists, one line each.
 
-    A program's own failures are prefixed with its robot id. Raises CellError (or ProgramError, or the
-    distance check's error) when the manifest, a program or a robot model is unreadable or malformed.
+    A program's own failures are prefixed with its robot id. `reference`, a parsed scene file named
+    `reference_source` (the line scene the run came from), puts first the ways each robot's program
+    differs from its robot of that scene (app.verify.line_scene). Raises CellError (or ProgramError,
+    SceneError, or the distance check's error) when the manifest, a program, the reference or a robot
+    model is unreadable or malformed.
     """
     source = str(path)
     problem = schema_error(CELL_SCHEMA, manifest)
@@ -342,9 +346,10 @@ def check_manifest(path: Path, manifest: Any) -> list[str]:
         for k, entry in enumerate(manifest["robots"])
     }
     programs = {rid: load_program(file) for rid, file in files.items()}
-    lines: list[str] = []
-    for rid, file in files.items():
-        lines += [f"{rid}: {line}" for line in verify_program(programs[rid], source=str(file))]
+    line = read_line_scene(reference, reference_source) if reference is not None else None
+    lines: list[str] = _check_against_line(manifest, programs, files, line) if line is not None else []
+    for rid, file in files.items():  # in a cell: taken_elsewhere is held to the other grips below
+        lines += [f"{rid}: {failure}" for failure in verify_program(programs[rid], source=str(file), in_cell=True)]
     lines += _check_same_programs(files)
     clearance = float(manifest["clearance_m"])
     if clearance < CLEARANCE_M - CLEARANCE_TOL:

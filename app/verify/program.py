@@ -7,14 +7,16 @@ the cubes moving on the belt; with `reference` the scene is also compared with t
 The program's URDF must be that model's: limits are always checked against the model itself. In a
 cell of several robots a program lists the cubes other robots grip (summary.taken_elsewhere): each
 leaves the belt at its t_grip, and this program must neither grip it nor start an approach onto it
-from then on; app.verify.cell checks the cell whole. Nothing here shares code with the planner's model
-of the world (the planner, the problem tables, the simulator, placo, app.world).
+from then on. Only the cell as a whole can show that another robot really grips them (app.verify.cell
+holds every entry to the other programs' grips), so a program verified alone refuses such entries and
+exempts nothing for them. A line scene as `reference` is compared by app.verify.line_scene. Nothing
+here shares code with the planner's model of the world (the planner, the problem tables, the
+simulator, placo, app.world).
 """
 
 from __future__ import annotations
 
 import math
-import re
 from pathlib import Path
 from typing import Any
 
@@ -24,8 +26,9 @@ from app.errors import SceneError
 from app.io.strict_json import read_json
 from app.paths import DATA_ROOT, ROBOTS_DIR
 from app.programs.format import ProgramError
+from app.verify.line_scene import is_line_scene, line_difference, read_line_scene, run_seed_of
 from app.verify.replay import TIME_TOL, Replay
-from app.verify.scene import Scene, read_scene, scene_difference
+from app.verify.scene import MODEL_NAME, Scene, read_scene, scene_difference
 
 GRIP_TOL = 2e-3  # m: tool origin to the centre of the cube's top face at a grip and while tracking
 TOOL_DOWN_TOL = math.radians(1.0)  # rad: tool frame's z axis to world -z at a grip and while tracking
@@ -35,7 +38,6 @@ XYZ_TOL = 1e-6  # m: an instruction's xyz against FK of its q, the program's bas
 CLEAR_BLOCK = 200_000  # samples x cubes compared at a time by the clearance check: bounded memory
 LIMIT_REL_TOL = 1e-6  # share of a limit that finite differences may exceed it by (float noise)
 LIMIT_ABS_TOL = 1e-9  # rad, rad/s, rad/s^2 (or m ...): absolute slack on the same
-MODEL_NAME = re.compile(r"[A-Za-z0-9_-]+")  # robot.model: a plain folder name of ROBOTS_DIR
 
 
 # ---------------------------------------------------------------------------------------------- model
@@ -416,8 +418,8 @@ def _check_clearance(data: dict[str, Any], rp: Replay, gripped: dict[int, float]
     """The tool never dips below the top face of a cube on the belt while inside that cube's footprint.
 
     A cube rides the belt from t = 0 until it is gripped (its grip sample is the approach's last, the
-    one that meets it: from there on it hangs from the tool; `gripped` also holds the cubes another
-    robot takes, from their t_grip) or passes the belt's end. Every sample against every cube at once;
+    one that meets it: from there on it hangs from the tool; in a cell `gripped` also holds the cubes
+    another robot takes, from their t_grip) or passes the belt's end. Every sample against every cube at once;
     one line per cube, at its deepest dip.
     """
     cell, t = rp.cell, rp.t
@@ -497,6 +499,17 @@ def _check_taken(data: dict[str, Any], cell: Scene, gripped: dict[int, float]) -
     return lines
 
 
+def _lone_taken(taken: list[dict[str, Any]]) -> str:
+    """The one line that refuses summary.taken_elsewhere in a program verified alone."""
+    named = ", ".join(f"{e['cube']} by {e['robot']}" for e in taken[:3])
+    more = f" and {len(taken) - 3} more" if len(taken) > 3 else ""
+    return (
+        f"taken: summary.taken_elsewhere: says other robots grip {len(taken)} of its cubes ({named}{more}), which "
+        f"a program alone cannot show, so none leaves the belt for it: verify the run's cell manifest (cell.json) "
+        f"instead"
+    )
+
+
 def _approaches(data: dict[str, Any]) -> dict[str, list[tuple[int, float]]]:
     """Cube id -> (instruction index, start time s) of every MoveL approach onto it."""
     out: dict[str, list[tuple[int, float]]] = {}
@@ -562,20 +575,35 @@ def verify_program(
     source: str = "<program>",
     reference: dict[str, Any] | None = None,
     reference_source: str = "<scene>",
+    in_cell: bool = False,
 ) -> list[str]:
     """Replay a program (a dict that passed `app.programs.format.validate_program`); one line per failed check.
 
-    An empty list means the program is valid. `reference`, a parsed sortcell.scene/1 file (named
+    An empty list means the program is valid. `reference`, a parsed scene file (named
     `reference_source`), is the real cell: the program's scene must match it, or the first difference
-    is the first line. Raises ProgramError when the program cannot be replayed at all: its scene is
-    not a scene, its robot.model is not a robot of robots/ (or its robot.json is unreadable), its
-    robot.urdf is not that model's URDF, or the URDF does not match its joints; SceneError when the
-    reference is not a scene.
+    is the first line. A batch scene (no feed, no robots[]) is compared as it is; a line scene (a feed
+    or robots[]) as the scene of the run the program records (app.verify.line_scene: its robot, belt,
+    camera, and its fixed cubes and feed's stream from the run's seed).
+
+    `summary.taken_elsewhere` is only trusted with `in_cell`, which only a caller that also checks the
+    cell whole may give (app.verify.cell.check_manifest: `check_cell_programs` holds every entry to the
+    other robots' grips): then those cubes leave the belt at their t_grip. Without it, any entry is one
+    failed check (verify the cell manifest instead) and no cube is exempted for it.
+
+    Raises ProgramError when the program cannot be replayed at all: its scene is not a scene, its
+    robot.model is not a robot of robots/ (or its robot.json is unreadable), its robot.urdf is not that
+    model's URDF, or the URDF does not match its joints; SceneError when the reference is not a scene
+    (or, a line scene, names a robot verify cannot read).
     """
     cell = read_scene(data["scene"], f"{source}: scene", ProgramError)
     lines = []
     if reference is not None:
-        difference = scene_difference(cell, read_scene(reference, reference_source, SceneError), reference_source)
+        if is_line_scene(reference):
+            line = read_line_scene(reference, reference_source)
+            difference = line_difference(data, line, seed=run_seed_of(data), cell=cell)
+        else:
+            real = read_scene(reference, reference_source, SceneError)
+            difference = scene_difference(cell, real, reference_source)
         lines += [difference] if difference else []
     spec, urdf_path = load_model(data["robot"], source)
     rp = Replay(data, cell, spec, urdf_path, source)
@@ -589,9 +617,13 @@ def verify_program(
     event_lines, sorted_cubes, gripped = _check_events(data, rp)
     lines += event_lines
     off_belt = dict(gripped)
-    for i, (_, t_grip) in _taken_elsewhere(data, cell).items():  # leaves the belt when the other robot grips it
-        off_belt[i] = min(off_belt.get(i, math.inf), t_grip)
-    lines += _check_taken(data, cell, gripped)
+    taken = data["summary"].get("taken_elsewhere", [])
+    if in_cell:
+        for i, (_, t_grip) in _taken_elsewhere(data, cell).items():  # off the belt when the other robot grips it
+            off_belt[i] = min(off_belt.get(i, math.inf), t_grip)
+        lines += _check_taken(data, cell, gripped)
+    elif taken:
+        lines.append(_lone_taken(taken))
     lines += _check_clearance(data, rp, off_belt)
     lines += _check_summary(data, cell, sorted_cubes, gripped)
     return lines

@@ -2,12 +2,15 @@
 
 The cell is read straight from the scene file format (its JSON Schema, nothing more): the planner's
 scene model (app.world.scene, app.world.frames) is not used, so a bug there cannot hide itself by
-passing through the same code twice.
+passing through the same code twice. A several-robot scene (sortcell.scene/2 with robots[]) is read
+here too, as far as one robot's part of it (its projection) goes.
 """
 
 from __future__ import annotations
 
+import copy
 import math
+import re
 from dataclasses import dataclass
 from typing import Any
 
@@ -19,6 +22,9 @@ from app.paths import SCHEMAS_DIR
 
 SCENE_SCHEMA = SCHEMAS_DIR / "scene.schema.json"  # the scene file format, sortcell.scene/1
 SCENE_TOL = 1e-9  # m, m/s, rad, points: the program's scene against the real scene file (--scene)
+ROBOT_ID = re.compile(r"[A-Za-z0-9_-]{1,32}")
+MAX_ROBOTS = 4
+MODEL_NAME = re.compile(r"[A-Za-z0-9_-]+")  # robot.model: a plain folder name of ROBOTS_DIR
 
 
 def base_pose(base_xyz: Any, base_yaw: float) -> np.ndarray:
@@ -66,6 +72,43 @@ class Scene:
         return base_pose(self.base_xyz, self.base_yaw)
 
 
+def robots_of(scene: Any, source: str, error: type[SortCellError]) -> list[dict[str, Any]]:
+    """The robots of a several-robot scene, checked for what a projection needs (ids unique, 1 to 4)."""
+    robots = scene.get("robots") if isinstance(scene, dict) else None
+    if not isinstance(robots, list) or not 1 <= len(robots) <= MAX_ROBOTS:
+        raise error(f"{source}: robots: must be a list of 1 to {MAX_ROBOTS} robots")
+    seen: set[str] = set()
+    for k, rob in enumerate(robots):
+        if not isinstance(rob, dict):
+            raise error(f"{source}: robots[{k}]: must be an object")
+        rid = rob.get("id")
+        if not isinstance(rid, str) or not ROBOT_ID.fullmatch(rid):
+            raise error(f"{source}: robots[{k}].id: must be 1 to 32 letters, digits, _ or -, got {rid!r}")
+        if rid in seen:
+            raise error(f"{source}: robots[{k}].id: duplicate robot id {rid!r}")
+        seen.add(rid)
+        for key in ("model", "base_xyz", "base_yaw", "bins"):
+            if key not in rob:
+                raise error(f"{source}: robots[{k}].{key}: missing")
+    return robots
+
+
+def projection_of(scene: dict[str, Any], robot_id: str, source: str, error: type[SortCellError]) -> dict[str, Any]:
+    """The single-robot scene robot `robot_id`'s program embeds: the several-robot scene with "robots" replaced.
+
+    The same dict without "robots", with "robot": {"id", "model", "base_xyz", "base_yaw"} and "bins":
+    that robot's bins. A deep copy.
+    """
+    robots = {r["id"]: r for r in robots_of(scene, source, error)}
+    if robot_id not in robots:
+        raise error(f"{source}: robots: no robot {robot_id!r}")
+    rob = robots[robot_id]
+    out = {k: copy.deepcopy(v) for k, v in scene.items() if k != "robots"}
+    out["robot"] = {k: copy.deepcopy(rob[k]) for k in ("id", "model", "base_xyz", "base_yaw")}
+    out["bins"] = copy.deepcopy(rob["bins"])
+    return out
+
+
 def read_scene(data: Any, source: str, error: type[SortCellError]) -> Scene:
     """The cell a sortcell.scene/1 dict describes; `error` (naming `source` and the field) if it is no scene."""
     problem = schema_error(SCENE_SCHEMA, data)
@@ -101,8 +144,9 @@ def read_scene(data: Any, source: str, error: type[SortCellError]) -> Scene:
             num(bd["center_xyz"], f"bins[{b}].center_xyz"),
             num(bd["size_xyz"], f"bins[{b}].size_xyz"),
         )
+    cubes = data.get("cubes", [])  # a sortcell.scene/2 may have none
     ids: list[str] = []
-    for k, cd in enumerate(data["cubes"]):
+    for k, cd in enumerate(cubes):
         if cd["id"] in ids:
             raise error(f"{source}: cubes[{k}].id: duplicate cube id {cd['id']!r}")
         if cd["material"] not in bins:
@@ -121,9 +165,9 @@ def read_scene(data: Any, source: str, error: type[SortCellError]) -> Scene:
         values=values,
         bins=bins,
         ids=tuple(ids),
-        materials=tuple(cd["material"] for cd in data["cubes"]),
-        p0=np.array([num(cd["xyz"], f"cubes[{k}].xyz") for k, cd in enumerate(data["cubes"])]).reshape(-1, 3),
-        size=np.array([float(num(cd["size"], f"cubes[{k}].size")) for k, cd in enumerate(data["cubes"])]),
+        materials=tuple(cd["material"] for cd in cubes),
+        p0=np.array([num(cd["xyz"], f"cubes[{k}].xyz") for k, cd in enumerate(cubes)]).reshape(-1, 3),
+        size=np.array([float(num(cd["size"], f"cubes[{k}].size")) for k, cd in enumerate(cubes)]),
     )
 
 

@@ -497,9 +497,20 @@ def test_a_file_past_the_size_limit_is_refused_without_reading_it_all(tmp_path, 
     monkeypatch.setattr("app.io.strict_json.MAX_FILE_BYTES", 2**20)  # 1 MB, so the test stays small
     big = tmp_path / "big.json"
     big.write_text(" " * 2**20 + "{}")
-    for path in (Path("/dev/zero"), big):
-        with pytest.raises(SceneError, match=f"^{re.escape(str(path))}: more than the 1 MB a file may have$"):
-            read_json(path, SceneError)
+    with pytest.raises(SceneError, match=f"^{re.escape(str(big))}: more than the 1 MB a file may have$"):
+        read_json(big, SceneError)
+    inside = tmp_path / "inside.json"
+    inside.write_text(" " * (2**20 - 2) + "{}")  # exactly 1 MB: read
+    assert read_json(inside, SceneError) == {}
+
+
+@pytest.mark.parametrize(
+    "path, kind", [("/dev/zero", "a character device"), ("/dev/null", "a character device"), (".", "a folder")]
+)
+def test_a_device_or_a_folder_is_refused_as_not_a_regular_file_before_any_read(path, kind):
+    with pytest.raises(SceneError) as err:
+        read_json(Path(path), SceneError)  # /dev/zero would read forever without the size cap
+    assert str(err.value) == f"{path}: is {kind}, not a regular file"
 
 
 ROBOT_LIMITS = [  # (field, value, None when arm4 must still load, else the words of the refusal)

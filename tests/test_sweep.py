@@ -4,7 +4,12 @@ import copy
 import json
 import math
 import os
+import shutil
+import signal
 import socket
+import subprocess
+import sys
+import time
 
 import pytest
 
@@ -14,7 +19,7 @@ from app.cli.main import main
 from app.experiments.sweep import SweepOptions, SweepSpec, check_rows, run_sweep, spec_from_dict, write_csv
 from app.line.engine import run_line
 from app.line.report import line_report
-from app.paths import DATA_ROOT, SCENES_DIR
+from app.paths import DATA_ROOT, ROBOTS_DIR, SCENES_DIR
 from app.world.scene_file import scene_from_dict
 from tests.support.schemas import validation_errors
 
@@ -28,6 +33,7 @@ SPEC = {
 }
 T95_DF1 = 12.706204736174707  # Student's t, two-sided 95 %, one degree of freedom (tables)
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+GENEROUS_S = 120  # what a subprocess gets to start, or to stop, before the test calls it hung
 
 
 def _spec(data=None) -> SweepSpec:
@@ -315,3 +321,180 @@ def test_a_combination_that_fails_the_same_way_for_every_seed_is_one_line():
         "conveyor.speed=0.01, seeds 1, 2: too fast a feed",
         "conveyor.speed=0.02, seed 2: another reason",
     ]
+
+
+# --------------------------------------------------------------------- resume: the inputs and the rows kept
+def _canned_rows(monkeypatch, kpi):
+    """run_row replaced by one that records each row asked for and returns it with `kpi` (a real row's)."""
+    ran = []
+
+    def canned(task):
+        ran.append((json.dumps(task["params"]), task["seed"]))
+        return {"params": dict(task["params"]), "seed": task["seed"], "kpi": copy.deepcopy(kpi)}
+
+    monkeypatch.setattr(sweep_engines, "run_row", canned)
+    return ran
+
+
+def _scene_spec(tmp_path, scene_data):
+    """scene.json (the data, indented) and spec.json naming it: 2 rows."""
+    (tmp_path / "scene.json").write_text(json.dumps(scene_data, indent=2))
+    spec = {"format": "sortcell.sweep/1", "scene": "scene.json", "count": 6, "seeds": [1],
+            "grid": {"planner": ["greedy"], "feed.rate_per_s": [0.5, 1.0]}}  # fmt: skip
+    return _write(tmp_path, spec)
+
+
+def test_results_record_digests_of_the_scene_and_of_its_robots_folder(local):
+    assert set(local["inputs"]) == {"scene", "robots"} and set(local["inputs"]["robots"]) == {"arm4"}
+    for digest in (local["inputs"]["scene"], local["inputs"]["robots"]["arm4"]):
+        assert len(digest) == 64 and set(digest) <= set("0123456789abcdef")
+    broken = copy.deepcopy(local) | {"inputs": {"scene": "not a digest", "robots": {}}}
+    assert validation_errors(broken, "sweep-results") != []
+
+
+def test_editing_the_scene_reruns_every_row_and_a_new_layout_of_the_same_scene_keeps_them(
+    local, tmp_path, monkeypatch, capsys
+):
+    ran = _canned_rows(monkeypatch, local["rows"][0]["kpi"])
+    spec = _scene_spec(tmp_path, LINE)
+    out = tmp_path / "r.json"
+    argv = ["sweep", "--spec", spec, "--json", str(out), "--workers", "1"]
+    assert main(argv) == 0 and len(ran) == 2
+    (tmp_path / "scene.json").write_text(json.dumps(dict(reversed(list(LINE.items())))))  # same scene, new text
+    assert main(argv) == 0 and len(ran) == 2  # kept: nothing ran
+    assert "2 kept from" in capsys.readouterr().out
+    edited = copy.deepcopy(LINE)
+    edited["conveyor"]["speed"] = 0.05
+    (tmp_path / "scene.json").write_text(json.dumps(edited, indent=2))
+    assert main(argv) == 0 and len(ran) == 4  # both rows ran again
+    said = capsys.readouterr().out
+    assert f"none kept from {out}: the scene changed since its rows were computed, so every row ran again" in said
+    assert main(argv) == 0 and len(ran) == 4  # the rewritten file is of the edited scene: kept
+    assert validation_errors(json.loads(out.read_text()), "sweep-results") == []
+
+
+def test_editing_a_file_of_the_robots_folder_reruns_every_row(local, tmp_path, monkeypatch):
+    ran = _canned_rows(monkeypatch, local["rows"][0]["kpi"])
+    shutil.copytree(ROBOTS_DIR / "arm4", tmp_path / "myarm")
+    data = copy.deepcopy(LINE)
+    data["robot"]["model"] = "myarm"  # the user's folder, relative to the scene
+    spec_path = _scene_spec(tmp_path, data)
+    out = tmp_path / "r.json"
+    assert run_sweep(sweep_mod.load_spec(spec_path), SweepOptions(workers=1), json_path=out).ran == 2
+    (tmp_path / "myarm" / ".notes").write_text("hidden files do not count")
+    assert run_sweep(sweep_mod.load_spec(spec_path), SweepOptions(workers=1), json_path=out).kept == 2
+    urdf = tmp_path / "myarm" / "robot.urdf"
+    urdf.write_text(urdf.read_text().replace('velocity="', 'velocity="0', 1))  # 2.0 -> 02.0: new bytes count
+    again = run_sweep(sweep_mod.load_spec(spec_path), SweepOptions(workers=1), json_path=out)
+    assert (again.kept, again.ran) == (0, 2) and len(ran) == 4
+    assert again.stale == f"robot {(tmp_path / 'myarm').resolve()} changed since its rows were computed"
+
+
+def test_a_results_file_that_does_not_record_its_inputs_reruns_every_row(local, tmp_path, monkeypatch):
+    ran = _canned_rows(monkeypatch, local["rows"][0]["kpi"])
+    old = copy.deepcopy(local)
+    del old["inputs"]
+    path = tmp_path / "results.json"
+    path.write_text(json.dumps(old))
+    outcome = run_sweep(_spec(), SweepOptions(workers=1), json_path=path)
+    assert (outcome.kept, outcome.ran, len(ran)) == (0, 8, 8)
+    assert outcome.stale == "the file does not record the inputs its rows were computed from"
+    assert json.loads(path.read_text())["inputs"] == local["inputs"]
+
+
+def test_a_kept_row_that_is_not_a_line_reports_kpi_runs_again_and_the_sweep_says_why(
+    local, tmp_path, monkeypatch, capsys
+):
+    old = copy.deepcopy(local)
+    old["rows"][0]["kpi"]["value"] = "abc"  # the results schema alone lets this through
+    old["rows"][5]["kpi"]["per_material"]["wood"]["recovery"] = 1.5  # a share past 1
+    path = tmp_path / "results.json"
+    path.write_text(json.dumps(old))
+    assert validation_errors(old, "sweep-results") == []
+    ran, real = [], sweep_mod.run_row
+
+    def counted(task):
+        ran.append((task["params"]["conveyor.speed"], task["params"]["feed.rate_per_s"], task["seed"]))
+        return real(task)
+
+    monkeypatch.setattr(sweep_engines, "run_row", counted)
+    code = main(["sweep", "--spec", _write(tmp_path, SPEC), "--json", str(path), "--workers", "1"])
+    said = capsys.readouterr().out
+    assert code == 0
+    assert sorted(ran) == [(0.03, 0.5, 1), (0.05, 0.5, 2)]  # rows 0 and 5
+    assert f"6 kept from {path}, 2 run; 2 malformed rows of {path} ran again" in said
+    assert '(rows[0].kpi.value: must be a number, got "abc")' in said
+    assert json.loads(path.read_text()) == local  # the rows run again are the real ones
+
+
+# ------------------------------------------------------------------------------------- SIGTERM on a pool
+def _workers(pid):
+    """{pid: start time} of the live forks of `pid` (children with its command line: a pool's workers), from
+    /proc."""
+    out = {}
+    try:
+        with open(f"/proc/{pid}/cmdline", "rb") as f:
+            cmdline = f.read()
+    except OSError:
+        return out
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                with open(f"/proc/{entry}/stat") as f:
+                    fields = f.read().rsplit(")", 1)[1].split()
+                with open(f"/proc/{entry}/cmdline", "rb") as f:
+                    same = f.read() == cmdline
+            except OSError:  # gone while we looked
+                continue
+            if int(fields[1]) == pid and fields[0] != "Z" and same:
+                out[int(entry)] = fields[19]
+    return out
+
+
+def _alive(pid, start):
+    """Whether process `pid` (started at `start`, so not a later process given its number) still runs."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            fields = f.read().rsplit(")", 1)[1].split()
+    except OSError:
+        return False
+    return fields[0] != "Z" and fields[19] == start
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc/self"), reason="reads the process table from /proc")
+def test_sigterm_to_a_pool_sweep_ends_it_like_ctrl_c_with_no_worker_left(tmp_path):
+    spec = SPEC | {"count": 5000, "seeds": [1, 2, 3, 4]}  # rows of minutes: none finishes before the signal
+    out = tmp_path / "r.json"
+    stderr = tmp_path / "stderr.txt"  # a file, not a pipe: orphans holding a pipe open would block reading it
+    with stderr.open("w") as err_file:
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "app", "sweep", "--spec", _write(tmp_path, spec), "--workers", "2",
+             "--json", str(out)],
+            cwd=DATA_ROOT, stdout=subprocess.DEVNULL, stderr=err_file,
+        )  # fmt: skip
+    workers: dict[int, str] = {}
+    try:
+        deadline = time.monotonic() + GENEROUS_S
+        while len(workers) < 2 and proc.poll() is None and time.monotonic() < deadline:
+            workers = _workers(proc.pid)
+            time.sleep(0.05)
+        assert len(workers) == 2, (workers, proc.poll())  # the pool's two workers are up
+        proc.send_signal(signal.SIGTERM)
+        proc.wait(timeout=GENEROUS_S)
+        err = stderr.read_text()
+        assert proc.returncode == 128 + signal.SIGTERM, (proc.returncode, err)
+        lines = err.splitlines()
+        assert len(lines) == 1 and lines[0].startswith("sortcell: interrupted by SIGTERM: 16 rows not done: "), err
+        assert lines[0].endswith(f"; wrote {out}: the 0 rows done, rerun to finish"), err
+        assert validation_errors(json.loads(out.read_text()), "sweep-results") == []
+        deadline = time.monotonic() + GENEROUS_S
+        while any(_alive(p, s) for p, s in workers.items()) and time.monotonic() < deadline:
+            time.sleep(0.05)
+        assert [p for p, s in workers.items() if _alive(p, s)] == []  # no orphan left on its pipe
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        for p, s in workers.items():  # without the fix the orphans would block forever: end them here
+            if _alive(p, s):
+                os.kill(p, signal.SIGKILL)

@@ -59,7 +59,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     from app.planning import run_planner
     from app.planning.problem import Problem, ProblemSettings
 
-    check_outputs(**{"-o": args.output, "--csv": args.csv})
+    check_outputs(**{"-o": args.output, "--csv": args.csv}, reads={"--scene": args.scene})
     scene = load_cell(args.scene, args.robot)
     problem = Problem(scene, settings=ProblemSettings(motion=args.motion))
     result = run_planner(

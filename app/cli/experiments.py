@@ -3,9 +3,23 @@
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
+from typing import TYPE_CHECKING
 
-from app.cli.common import check_outputs, check_robot, csv_list, one_robot, seed
+from app.cli.common import (
+    Interrupt,
+    check_distinct,
+    check_outputs,
+    check_robot,
+    csv_list,
+    one_robot,
+    seed,
+    sigterm_as_ctrl_c,
+)
+
+if TYPE_CHECKING:
+    from app.experiments.sweep import SweepOutcome, SweepSpec
 
 # The sweep's options by their library keywords, as this command line's flags name them.
 
@@ -20,7 +34,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from app.world.random_scene import random_scene_dict
     from app.world.scene_file import load_scene, scene_from_dict
 
-    check_outputs(**{"--plot": args.plot, "--json": args.json})
+    check_outputs(**{"--plot": args.plot, "--json": args.json}, reads={"--scenes": args.scenes})
     check_robot(args.robot)
     planners = csv_list(args.planners) if args.planners else list(PLANNER_NAMES)
     for p in planners:  # before any scene is read: run_comparison would find out after the first planners ran
@@ -72,35 +86,30 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
     from app.experiments import sweep
 
-    check_outputs(**{"--json": args.json, "--csv": args.csv, "--plot": args.plot})
+    outputs = {"--json": args.json, "--csv": args.csv, "--plot": args.plot}
+    check_outputs(**outputs, reads={"--spec": args.spec})
     options = sweep.SweepOptions(
         engine=args.engine, workers=args.workers, address=args.address, max_rows=args.max_rows
     )
     spec = sweep.load_spec(args.spec)
+    check_distinct({"--spec": args.spec, "the scene of --spec": str(spec.scene_path)}, outputs)
     sweep.check_rows(spec, options.max_rows)
     plot_kpi, plot_axis = args.plot_kpi, args.plot_axis or sweep.plot_axis_default(spec)
     sweep.check_plot(spec, plot_kpi, plot_axis)
-    with tqdm(total=spec.n_rows, desc="sweep", unit="row", disable=None, leave=False) as bar:
+    with (
+        sigterm_as_ctrl_c() as stop_signal,  # timeout, CI and systemd stop with SIGTERM: the pool must end too
+        tqdm(total=spec.n_rows, desc="sweep", unit="row", disable=None, leave=False) as bar,
+    ):
         try:
             outcome = sweep.run_sweep(
                 spec, options, json_path=args.json, on_row=lambda n, _: bar.update(n - bar.n)
             )
         except sweep.SweepInterrupted as stop:
             bar.close()
-            left = stop.outcome.not_done
-            shown = [", ".join(f"{k}={v}" for k, v in r["params"].items()) + f", seed {r['seed']}" for r in left]
-            more = f" ... and {len(shown) - 10} more" if len(shown) > 10 else ""
-            print(
-                f"sortcell: interrupted: {len(left)} rows not done: {'; '.join(shown[:10])}{more}", file=sys.stderr
-            )
-            if args.json:
-                print(
-                    f"wrote {args.json}: the {spec.n_rows - len(left)} rows done; rerun to finish", file=sys.stderr
-                )
-            return 130
+            print(interrupted_line(stop.outcome, spec, args.json, stop_signal), file=sys.stderr)
+            return stop_signal.exit_code
     results = outcome.results
-    kept = f"; {outcome.kept} kept from {args.json}, {outcome.ran} run" if outcome.kept else ""
-    print(f"sweep {args.spec}: {sweep.describe(spec)}, engine {args.engine}{kept}")
+    print(f"sweep {args.spec}: {sweep.describe(spec)}, engine {args.engine}{resumed(outcome, args.json)}")
     print(sweep.summary_table(results))
     failed = sweep.failed_rows(results)
     for line in failed:
@@ -114,6 +123,28 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         sweep.plot_sweep(args.plot, results, kpi=plot_kpi, axis=plot_axis)
         print(f"wrote {args.plot}")
     return 1 if failed else 0
+
+
+def interrupted_line(outcome: SweepOutcome, spec: SweepSpec, json_path: str | None, stop: Interrupt) -> str:
+    """One line for an interrupted sweep: by what, the rows not done (the first ten), and the file kept."""
+    left = outcome.not_done
+    shown = [", ".join(f"{k}={v}" for k, v in r["params"].items()) + f", seed {r['seed']}" for r in left]
+    more = f" ... and {len(shown) - 10} more" if len(shown) > 10 else ""
+    by = "" if stop.signum == signal.SIGINT else f" by {stop.name}"
+    wrote = f"; wrote {json_path}: the {spec.n_rows - len(left)} rows done, rerun to finish" if json_path else ""
+    return f"sortcell: interrupted{by}: {len(left)} rows not done: {'; '.join(shown[:10])}{more}{wrote}"
+
+
+def resumed(outcome: SweepOutcome, json_path: str | None) -> str:
+    """'; 6 kept from r.json, 2 run', and why rows of the file were run again (its inputs changed, or
+    malformed rows: the first one's fault), or '' when nothing was resumed."""
+    if outcome.stale:
+        return f"; none kept from {json_path}: {outcome.stale}, so every row ran again"
+    text = f"; {outcome.kept} kept from {json_path}, {outcome.ran} run" if outcome.kept else ""
+    if outcome.malformed:
+        n = len(outcome.malformed)
+        text += f"; {n} malformed row{'s' if n > 1 else ''} of {json_path} ran again ({outcome.malformed[0]})"
+    return text
 
 
 def cmd_robots(args: argparse.Namespace) -> int:

@@ -11,7 +11,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from app.cli.common import check_outputs, csv_list, seed
+from app.cli.common import check_distinct, check_outputs, csv_list, seed
 from app.errors import SortCellError
 from app.paths import SCENES_DIR
 
@@ -48,6 +48,7 @@ def cmd_line(args: argparse.Namespace) -> int:
     from app.world.scene_file import load_scene
 
     check_run_flags(args)
+    check_distinct({"--scene": args.scene}, {"--json": args.json, "--plot": args.plot, "-o": args.output})
     scene = load_scene(args.scene)
     if args.robots is not None:
         scene = scene.with_robots(csv_list(args.robots))

@@ -13,7 +13,7 @@ import sys
 from pathlib import Path
 from typing import IO, Any
 
-from app.cli.common import check_outputs
+from app.cli.common import check_distinct, check_outputs
 from app.errors import SortCellError
 
 
@@ -106,6 +106,7 @@ def cmd_post(args: argparse.Namespace) -> int:
     from app.io.strict_json import read_json
     from app.programs.format import CELL_FORMAT, PROGRAM_FORMAT, ProgramError
 
+    check_distinct({"program": args.program}, {"-o": args.output})
     raw = read_json(args.program, ProgramError)
     kind = raw.get("format") if isinstance(raw, dict) else None
     if kind == CELL_FORMAT:

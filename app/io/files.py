@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+import stat
 import tempfile
 import threading
 from collections.abc import Callable
@@ -16,10 +17,11 @@ from pathlib import Path
 from typing import IO, Any
 
 from app.errors import SortCellError
+from app.io.reading import file_kind
 
 
 class OutputPathError(SortCellError):
-    """An output path cannot take a file (it is a folder, or its folder is missing or not writable)."""
+    """An output path cannot take a file (a folder, a FIFO, a device, or in a missing or read-only folder)."""
 
 
 _UMASK_LOCK = threading.Lock()
@@ -46,6 +48,7 @@ def check_output_path(path: str | Path, *, flag: str | None = None) -> None:
     target = Path(path)
     if str(path).endswith(("/", os.sep)) or target.is_dir():
         raise OutputPathError(f"{where}: is a folder; give a file name")
+    _refuse_special(target, where)
     folder = target.parent if str(target.parent) else Path(".")
     if not folder.is_dir():
         raise OutputPathError(f"{where}: folder {folder} does not exist")
@@ -64,6 +67,7 @@ def write_atomic(path: str | Path, write: Callable[[IO], None], *, binary: bool 
         raise FileNotFoundError(f"{path}: folder {folder} does not exist")
     if path.is_dir():  # os.replace would fail naming the temporary file, not the path given
         raise IsADirectoryError(f"{path}: is a folder; give a file name")
+    _refuse_special(path, str(path))
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=folder)
     try:
         os.fchmod(fd, 0o666 & ~current_umask())
@@ -73,6 +77,17 @@ def write_atomic(path: str | Path, write: Callable[[IO], None], *, binary: bool 
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def _refuse_special(path: Path, where: str) -> None:
+    """Refuse an output that exists and is not a regular file (a FIFO, /dev/null): the rename into place
+    would replace the FIFO or the device node itself, not write into it."""
+    try:
+        mode = os.stat(path).st_mode
+    except (OSError, ValueError):  # not there yet (the usual case), or not a usable path: left to the write
+        return
+    if not stat.S_ISREG(mode):
+        raise OutputPathError(f"{where}: is {file_kind(mode)}, not a regular file; give a file name")
 
 
 def write_json_atomic(path: str | Path, data: Any) -> None:

@@ -1,9 +1,10 @@
 """Strict JSON reading and JSON Schema checks for SortCell's file formats: errors name the file and the field.
 
 Every file format (scenes, robot.json, programs) is read here, so the hostile-input rules live in one
-place: a number no finite float can hold (NaN, Infinity, 1e999, an integer of hundreds of digits), a key
-given twice in one object, nesting deeper than MAX_DEPTH and files larger than MAX_FILE_BYTES are refused
-while reading, before any work, in one line naming the file and the field.
+place: anything but a regular file (a FIFO would hang the read), a number no finite float can hold (NaN,
+Infinity, 1e999, an integer of hundreds of digits), a key given twice in one object, nesting deeper than
+MAX_DEPTH and files larger than MAX_FILE_BYTES are refused while reading, before any work, in one line
+naming the file and the field.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ from typing import Any
 import jsonschema
 
 from app.errors import SortCellError
+from app.io.reading import NotRegularFileError, open_regular
 
 # Levels of nested arrays and objects a file may have. SortCell's formats need at most 5 (a program's
 # instructions[k].q[j] is 3); 32 leaves room for free-form extras, and stays far below the depth at which
@@ -188,15 +190,18 @@ def _too_deep_field(text: str) -> str | None:
 def read_json(path: str | Path, error: type[SortCellError]) -> Any:
     """Parse a JSON file strictly; any problem raises `error` with one line naming the file (and the field).
 
-    Refused: unreadable or non-UTF-8 files, files over MAX_FILE_BYTES, malformed JSON, numbers that are
-    not finite floats (NaN, Infinity, 1e999, integers too large for a float), a key given twice in one
-    object, and nesting deeper than MAX_DEPTH levels.
+    Refused: anything but a regular file (a FIFO, a device, a folder: app.io.reading), unreadable or
+    non-UTF-8 files, files over MAX_FILE_BYTES, malformed JSON, numbers that are not finite floats (NaN,
+    Infinity, 1e999, integers too large for a float), a key given twice in one object, and nesting
+    deeper than MAX_DEPTH levels.
     """
     path = Path(path)
     try:
-        with path.open("rb") as f:  # read at most one byte past the limit: /dev/zero or a pipe cannot hang it
-            raw = f.read(MAX_FILE_BYTES + 1)
+        with open_regular(path) as f:  # a FIFO or a device is refused before any read that could hang
+            raw = f.read(MAX_FILE_BYTES + 1)  # at most one byte past the limit
         text = raw.decode("utf-8")
+    except NotRegularFileError as exc:
+        raise error(str(exc)) from None
     except (OSError, UnicodeDecodeError, ValueError) as exc:  # ValueError: a NUL byte in the path
         reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
         raise error(f"{path}: cannot read: {reason}") from None
@@ -226,8 +231,18 @@ def read_json(path: str | Path, error: type[SortCellError]) -> Any:
 
 # ------------------------------------------------------------------------------------------- schemas
 @cache
-def _validator(schema_path: Path) -> jsonschema.Draft202012Validator:
-    return jsonschema.Draft202012Validator(json.loads(schema_path.read_text()))
+def _validator(schema_path: Path, pointer: str = "") -> jsonschema.Draft202012Validator:
+    """The schema's validator, or one of its parts (`pointer`, "/properties/kpi") whose $refs still
+    resolve within the whole schema."""
+    schema = json.loads(schema_path.read_text())
+    if not pointer:
+        return jsonschema.Draft202012Validator(schema)
+    from referencing import Registry
+    from referencing.jsonschema import DRAFT202012
+
+    uri = schema.get("$id") or schema_path.resolve().as_uri()
+    registry: Registry = Registry().with_resource(uri, DRAFT202012.create_resource(schema))
+    return jsonschema.Draft202012Validator({"$ref": f"{uri}#{pointer}"}, registry=registry)
 
 
 _TYPE_WORDS = {
@@ -291,14 +306,18 @@ def _plain_message(err: jsonschema.ValidationError) -> str:
     return message if len(message) <= 200 else message[:200] + "..."
 
 
-def schema_error(schema_path: Path, data: Any, *, root: tuple[str | int, ...] = ()) -> str | None:
+def schema_error(
+    schema_path: Path, data: Any, *, root: tuple[str | int, ...] = (), pointer: str = ""
+) -> str | None:
     """'field: message' for the shallowest way `data` breaks the schema, or None when it conforms.
 
     The message is plain words (`must be an object, got null`), never a Python repr; absurd numbers and
-    long strings are cut short. `root` is where `data` sits in its file (fields are named from there).
+    long strings are cut short. `root` is where `data` sits in its file (fields are named from there);
+    `pointer` checks `data` against one part of the schema only (a JSON pointer, "/properties/kpi").
     """
     errors = sorted(
-        _validator(schema_path).iter_errors(data), key=lambda e: (len(e.absolute_path), list(e.absolute_path))
+        _validator(schema_path, pointer).iter_errors(data),
+        key=lambda e: (len(e.absolute_path), list(e.absolute_path)),
     )
     if not errors:
         return None

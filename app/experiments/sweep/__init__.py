@@ -15,6 +15,7 @@ from app.experiments.sweep.engines import run_tasks as run_tasks
 from app.experiments.sweep.results import DEFAULT_PLOT_KPI as DEFAULT_PLOT_KPI
 from app.experiments.sweep.results import RESULTS_FORMAT as RESULTS_FORMAT
 from app.experiments.sweep.results import RESULTS_SCHEMA as RESULTS_SCHEMA
+from app.experiments.sweep.results import KeptRows as KeptRows
 from app.experiments.sweep.results import KpiScalar as KpiScalar
 from app.experiments.sweep.results import check_plot as check_plot
 from app.experiments.sweep.results import failed_rows as failed_rows
@@ -46,3 +47,4 @@ from app.experiments.sweep.spec import combinations as combinations
 from app.experiments.sweep.spec import describe as describe
 from app.experiments.sweep.spec import load_spec as load_spec
 from app.experiments.sweep.spec import spec_from_dict as spec_from_dict
+from app.experiments.sweep.spec import spec_inputs as spec_inputs

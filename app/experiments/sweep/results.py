@@ -6,6 +6,7 @@ import csv
 import json
 import statistics
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any
 
@@ -55,9 +56,16 @@ def summarise(spec: SweepSpec, rows: Sequence[Mapping[str, Any]]) -> list[dict[s
 
 
 def results_dict(spec: SweepSpec, rows_by_index: Mapping[int, Mapping[str, Any]]) -> dict[str, Any]:
-    """`sortcell.sweep-results/1` of the rows done so far, in row order (grid order, then seed)."""
+    """`sortcell.sweep-results/1` of the rows done so far, in row order (grid order, then seed), with the
+    digests of the inputs they were computed from (a resume keeps them only while those are the same)."""
     rows = [dict(rows_by_index[i]) for i in sorted(rows_by_index)]
-    return {"format": RESULTS_FORMAT, "spec": spec.data, "rows": rows, "summary": summarise(spec, rows)}
+    return {
+        "format": RESULTS_FORMAT,
+        "spec": spec.data,
+        "inputs": spec.inputs,
+        "rows": rows,
+        "summary": summarise(spec, rows),
+    }
 
 
 def results_schema_error(results: Any) -> str | None:
@@ -67,17 +75,31 @@ def results_schema_error(results: Any) -> str | None:
     return schema_error(RESULTS_SCHEMA, results)
 
 
-def load_kept_rows(path: str | Path, spec: SweepSpec) -> dict[str, dict[str, Any]]:
-    """The finished rows (no error) of an earlier results file of the same spec, by row key.
+@dataclass(frozen=True, kw_only=True)
+class KeptRows:
+    """What a rerun keeps of an earlier results file of its spec: the finished rows, by row key, and why
+    the others are run again."""
+
+    rows: dict[str, dict[str, Any]]
+    stale: str | None = None  # why no row is kept: an input changed since the file was written
+    malformed: tuple[str, ...] = ()  # per finished row set aside: 'rows[3].kpi.value: must be a number, ...'
+
+
+def load_kept_rows(path: str | Path, spec: SweepSpec) -> KeptRows:
+    """The finished rows (no error) of an earlier results file of the same spec and the same inputs.
 
     No file: none. A file that is not sweep results, or of another spec, is refused (it is not
-    overwritten by mistake).
+    overwritten by mistake). A file of this spec whose inputs changed since (the scene, a robot's
+    folder; or a file too old to say) keeps no row: every row runs again and the file is rewritten. A
+    finished row whose kpi is not a line report's (a value that is a string, a share past 1) is not
+    kept but run again: the file is this sweep's own, so a damaged row costs one row, not the file.
     """
-    from app.io.strict_json import read_json
+    from app.io.strict_json import read_json, schema_error
+    from app.line.report import SCHEMA_PATH as LINE_REPORT_SCHEMA
 
     path = Path(path)
     if not path.exists():
-        return {}
+        return KeptRows(rows={})
     old = read_json(path, SweepError)
     problem = results_schema_error(old)
     if problem:
@@ -88,7 +110,32 @@ def load_kept_rows(path: str | Path, spec: SweepSpec) -> dict[str, dict[str, Any
         raise SweepError(
             Argument("json_path", path), ": holds the results of another spec; give another file or delete it"
         )
-    return {row_key(r["params"], r["seed"]): r for r in old["rows"] if "kpi" in r}
+    stale = _changed_input(old.get("inputs"), spec.inputs)
+    if stale is not None:
+        return KeptRows(rows={}, stale=stale)
+    rows: dict[str, dict[str, Any]] = {}
+    malformed = []
+    for i, r in enumerate(old["rows"]):
+        if "kpi" not in r:
+            continue
+        bad = schema_error(LINE_REPORT_SCHEMA, r["kpi"], root=("rows", i, "kpi"), pointer="/properties/kpi")
+        if bad is not None:
+            malformed.append(bad)
+        else:
+            rows.setdefault(row_key(r["params"], r["seed"]), r)
+    return KeptRows(rows=rows, malformed=tuple(malformed))
+
+
+def _changed_input(old: Any, new: Mapping[str, Any]) -> str | None:
+    """Which input of the rows changed between the file's digests and the spec's, in words; None if none."""
+    if old is None:
+        return "the file does not record the inputs its rows were computed from"
+    if old["scene"] != new["scene"]:
+        return "the scene changed since its rows were computed"
+    for model in dict.fromkeys([*old["robots"], *new["robots"]]):
+        if old["robots"].get(model) != new["robots"].get(model):
+            return f"robot {model} changed since its rows were computed"
+    return None
 
 
 def _cell(v: Any) -> str:

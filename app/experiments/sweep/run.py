@@ -2,7 +2,8 @@
 
 Results are rewritten atomically at most once a second while rows finish, and at the end or on Ctrl-C,
 so the file on disk is always a consistent part of the sweep; rerun with the same file and the finished
-rows are kept, the failed and missing ones run.
+rows are kept, the failed, malformed and missing ones run (all of them when the scene or a robot's folder
+changed since: the file records their digests).
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from app.experiments.sweep.engines import SweepOptions, require_ray, run_tasks
-from app.experiments.sweep.results import load_kept_rows, results_dict
+from app.experiments.sweep.results import KeptRows, load_kept_rows, results_dict
 from app.experiments.sweep.rows import row_key, tasks
 from app.experiments.sweep.spec import SweepSpec, check_rows
 
@@ -29,6 +30,8 @@ class SweepOutcome:
     kept: int
     ran: int
     not_done: tuple[dict[str, Any], ...] = ()  # (params, seed) of rows an interrupt left undone
+    stale: str | None = None  # why the file's rows were all run again (its inputs changed), if they were
+    malformed: tuple[str, ...] = ()  # the file's finished rows run again as malformed: what was wrong
 
 
 class SweepInterrupted(KeyboardInterrupt):
@@ -58,11 +61,11 @@ def run_sweep(
     if options.engine == "ray":
         require_ray()
     every = tasks(spec)
-    kept = load_kept_rows(json_path, spec) if json_path is not None else {}
+    kept = load_kept_rows(json_path, spec) if json_path is not None else KeptRows(rows={})
     done: dict[int, dict[str, Any]] = {}
     todo: list[int] = []
     for i, t in enumerate(every):
-        row = kept.get(row_key(t["params"], t["seed"]))
+        row = kept.rows.get(row_key(t["params"], t["seed"]))
         if row is not None:
             done[i] = row
         else:
@@ -75,6 +78,16 @@ def run_sweep(
         if json_path is not None and (force or time.monotonic() - last_write >= WRITE_EVERY_S):
             write_json_atomic(json_path, results_dict(spec, done))
             last_write = time.monotonic()
+
+    def outcome(not_done: tuple[dict[str, Any], ...] = ()) -> SweepOutcome:
+        return SweepOutcome(
+            results=results_dict(spec, done),
+            kept=n_kept,
+            ran=len(done) - n_kept,
+            not_done=not_done,
+            stale=kept.stale,
+            malformed=kept.malformed,
+        )
 
     if on_row is not None:
         on_row(len(done), len(every))
@@ -89,8 +102,6 @@ def run_sweep(
         rows.close()
         write(force=True)
         left = tuple({"params": every[i]["params"], "seed": every[i]["seed"]} for i in todo if i not in done)
-        raise SweepInterrupted(
-            SweepOutcome(results=results_dict(spec, done), kept=n_kept, ran=len(done) - n_kept, not_done=left)
-        ) from None
+        raise SweepInterrupted(outcome(not_done=left)) from None
     write(force=True)
-    return SweepOutcome(results=results_dict(spec, done), kept=n_kept, ran=len(done) - n_kept)
+    return outcome()

@@ -3,7 +3,9 @@
 Why refuse so much before running: a sweep of hours must not die on its thousandth row for a typo, so
 every grid key and every value's type is checked against the scene before any row runs. A combination
 that is well typed but impossible (a belt speed the scene validator refuses, a layout the line cannot
-run) is a row with its error, and the other rows still run.
+run) is a row with its error, and the other rows still run. The spec also carries digests of what its
+rows are computed from besides its text (the scene's content, each robot's folder: `spec_inputs`), so a
+resume can tell that the rows of an earlier results file are stale.
 """
 
 from __future__ import annotations
@@ -17,7 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from app.errors import Argument, SortCellError
-from app.paths import DATA_ROOT, SCHEMAS_DIR
+from app.paths import DATA_ROOT, ROBOTS_DIR, SCHEMAS_DIR
 
 SPEC_FORMAT = "sortcell.sweep/1"
 SPEC_SCHEMA = SCHEMAS_DIR / "sweep.schema.json"
@@ -42,6 +44,7 @@ class SweepSpec:
     duration_s: float | None
     seeds: tuple[int, ...]
     grid: tuple[tuple[str, tuple[Any, ...]], ...]  # (key, values) in the spec's order
+    inputs: dict[str, Any]  # what the rows depend on besides the spec's text, as digests (`spec_inputs`)
 
     @property
     def n_combinations(self) -> int:
@@ -89,7 +92,42 @@ def spec_from_dict(data: Any, *, source: str = "<sweep>", relative_to: Path | No
         duration_s=None if data.get("duration") is None else float(data["duration"]),
         seeds=tuple(data["seeds"]),
         grid=grid,
+        inputs=spec_inputs(scene, grid, scene_path.parent, source),
     )
+
+
+def spec_inputs(
+    scene: Any, grid: Sequence[tuple[str, Sequence[Any]]], relative_to: Path, source: str
+) -> dict[str, Any]:
+    """What the rows are computed from besides the spec's text, as SHA-256 digests of content.
+
+    {"scene": the scene as parsed (so an edit of the file counts, a change of its layout does not),
+    "robots": {model: every file of the robot's folder}}, for each robot the scene names and each model
+    a grid key such as robots.0.model names; a name of robots/ is its own key, a user's folder its
+    absolute path. A resume keeps rows only when these are the same as when the rows were written; the
+    code's own version is not in them (a new release can change a row: give a new results file).
+    """
+    from app.errors import RobotError
+    from app.io.digest import folder_sha256, json_sha256
+    from app.world.robot import resolve_robot_dir
+
+    models = [r.model for r in scene.robots]
+    for key, values in grid:
+        parts = key.split(".")
+        if parts[0] in ("robot", "robots") and parts[-1] == "model":
+            models.extend(v for v in values if isinstance(v, str))
+    robots: dict[str, str] = {}
+    for model in dict.fromkeys(models):
+        try:
+            folder = resolve_robot_dir(model, relative_to=relative_to)
+        except RobotError:  # a grid's model that is no robot: its rows fail, naming it; nothing to read
+            continue
+        try:
+            robots[model if folder == ROBOTS_DIR / model else str(folder)] = folder_sha256(folder)
+        except OSError as exc:
+            reason = exc.strerror or str(exc)
+            raise SweepError(f"{source}: robot {model}: cannot read {exc.filename or folder}: {reason}") from None
+    return {"scene": json_sha256(scene.data), "robots": robots}
 
 
 def resolve_scene(name: str, relative_to: Path | None) -> Path:

@@ -324,3 +324,35 @@ def test_past_its_window_the_coordinated_planner_plans_the_40_cubes_that_leave_f
     programs = {rid: p.to_dict() for rid, p in line_programs(run).items()}
     assert check_cell_programs(run.scene.data, programs) == []
     assert sum(p["summary"]["total_value"] for p in programs.values()) == pytest.approx(run.value)
+
+
+def test_every_coordinated_pick_is_planned_from_where_and_when_its_robot_is(monkeypatch):
+    """A pick from a plan that still stands is handed out on a view that starts at the robot's own state:
+    a pick a held zone delays is decoded again from that start, so a stale one would move the robot from
+    the wrong place at the wrong time."""
+    from app.line.policy import Coordinated
+
+    seen = []
+    decide = Coordinated.decide
+
+    def recording(self, turn):
+        decision = decide(self, turn)
+        seen.append(((turn.robot.source, turn.t), decision))
+        return decision
+
+    monkeypatch.setattr(Coordinated, "decide", recording)
+    run = run_line(load_scene(SCENES_DIR / "line-3.json"), policy="coordinated", seed=1, duration_s=30)
+    assert run.plans_kept > 10 and any(not d.planned and d.pick is not None for _, d in seen)
+    for (source, t), d in seen:
+        assert (d.view.start.source, d.view.start.t_free) == (source, t)
+
+
+@pytest.mark.slow
+def test_a_minute_of_line_3_with_the_interlock_at_work_writes_programs_that_replay_and_keep_apart():
+    from app.line.engine import line_programs
+    from app.verify.cell import check_cell_programs
+
+    run = run_line(load_scene(SCENES_DIR / "line-3.json"), policy="coordinated", seed=1, duration_s=60)
+    assert run.zone_waits > 0 and run.plans_kept > 0
+    programs = {rid: p.to_dict() for rid, p in line_programs(run).items()}  # raised before: stale start
+    assert check_cell_programs(run.scene.data, programs) == []

@@ -160,7 +160,7 @@ class Coordinated(Policy):
         if s is not None and not all(r.n in s.views for r in working):
             s = None  # a robot at work the plan does not know (robots only ever leave the work): plan afresh
         if s is not None and not turn.set_aside and self._as_foreseen(s, turn, working, known, together):
-            return self._hand_out(s, turn.robot.n, known, planned=False)
+            return self._hand_out(s, turn, known, planned=False)
         views = [
             r.problem.view(together, start=Start(source=r.source, t_free=max(turn.t, r.t_free))) for r in working
         ]
@@ -184,7 +184,7 @@ class Coordinated(Policy):
             picks=picks,
             states=states,
         )
-        return self._hand_out(self._standing, turn.robot.n, known, planned=True)
+        return self._hand_out(self._standing, turn, known, planned=True)
 
     @staticmethod
     def _as_foreseen(
@@ -210,11 +210,15 @@ class Coordinated(Policy):
         return ahead <= set(together) <= s.cubes - behind
 
     @staticmethod
-    def _hand_out(s: _Standing, n: int, known: Set[str], *, planned: bool) -> Decision:
-        """Robot n's next pick of plan `s` (None: the plan has nothing more for it)."""
-        j = s.done(n, known)
+    def _hand_out(s: _Standing, turn: Turn, known: Set[str], *, planned: bool) -> Decision:
+        """The free robot's next pick of plan `s` (None: the plan has nothing more for it), on a view that
+        starts where and when the robot is: a pick a held zone delays is decoded again from that start."""
+        n, j = turn.robot.n, s.done(turn.robot.n, known)
+        view, here = s.views[n], Start(source=turn.robot.source, t_free=turn.t)
+        if view.start != here:
+            view = view.restarted(here)
         pick = s.picks[n][j] if j < len(s.picks[n]) else None
-        return Decision(pick=pick, view=s.views[n], fallback=False, planned=planned)
+        return Decision(pick=pick, view=view, fallback=False, planned=planned)
 
 
 POLICY_TYPES: dict[str, type[Policy]] = {p.name: p for p in (Independent, Zones, Coordinated)}

@@ -278,6 +278,15 @@ class Problem:
         out._select(list(cube_ids), start)
         return out
 
+    def restarted(self, start: Start) -> Problem:
+        """This view from another start state: the same cubes in the same order (so the same cube indices),
+        even those its parent no longer holds; only the start differs."""
+        if not (0 <= start.source < len(self.q_sources)) or not math.isfinite(start.t_free) or start.t_free < 0:
+            raise ValueError(f"start state out of range: {start}")
+        out = copy.copy(self)
+        out.start = start
+        return out
+
     def _cube_rows(self, cube: Cube) -> _Rows:
         conv, dt, v = self.scene.conveyor, self.dt, self.speed
         along0 = float(conv.along(cube.xyz))

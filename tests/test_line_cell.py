@@ -356,3 +356,25 @@ def test_a_minute_of_line_3_with_the_interlock_at_work_writes_programs_that_repl
     assert run.zone_waits > 0 and run.plans_kept > 0
     programs = {rid: p.to_dict() for rid, p in line_programs(run).items()}  # raised before: stale start
     assert check_cell_programs(run.scene.data, programs) == []
+
+
+def test_the_lines_own_collision_check_refuses_an_arm_turned_into_the_other_robot_as_the_verifier_does():
+    """r2's arm turned back, stretched, towards r1 for the whole run: the line's own check (world code) and
+    the independent verifier's (its own code) both find the two robots closer than the clearance."""
+    import dataclasses
+    import math
+
+    from app.line.cell_folder import collisions
+    from app.line.engine import line_programs
+    from app.verify.cell import check_cell_programs
+
+    run = run_line(load_scene(SCENES_DIR / "line-2.json"), policy="coordinated", seed=3, count=12)
+    programs = line_programs(run)
+    assert collisions(run, programs) == []
+    q = programs["r2"].q.copy()
+    q[:, 0], q[:, 1] = math.pi, 0.0  # the shoulder turned to face r1, the elbow straight
+    turned = {**programs, "r2": dataclasses.replace(programs["r2"], q=q)}
+    ours = collisions(run, turned)
+    assert len(ours) == 1 and ours[0].startswith("collision: r1 and r2 come ")
+    theirs = check_cell_programs(run.scene.data, {rid: p.to_dict() for rid, p in turned.items()})
+    assert any(line.startswith("collision: r1 and r2 ") for line in theirs)

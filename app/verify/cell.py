@@ -215,15 +215,21 @@ def _check_collisions(scene: dict[str, Any], programs: dict[str, dict[str, Any]]
     for n, r1 in enumerate(ids):
         for r2 in ids[n + 1 :]:
             a, b = bodies[r1], bodies[r2]
-            near = closest_approach(
-                a, q[r1], b, q[r2], below=clearance_m, carried_a=carried[r1], carried_b=carried[r2]
-            )
-            if near is not None and near.distance < clearance_m - CLEARANCE_TOL:
-                d, t = near.distance * 1e3, near.sample * dt
+            below = clearance_m - CLEARANCE_TOL  # at samples and between them (joints interpolated linearly)
+            near = closest_approach(a, q[r1], b, q[r2], below=below, carried_a=carried[r1], carried_b=carried[r2])
+            if near is None:
+                continue
+            shapes = f"{near.shape_a} of {r1}, {near.shape_b} of {r2}; min {clearance_m * 1e3:g} mm"
+            if near.unproven_until is not None:  # between two samples, neither found nearer nor shown clear
+                t0, t1 = near.sample * dt, near.unproven_until * dt
                 lines.append(
-                    f"collision: {r1} and {r2} come {d:.1f} mm apart at t={t:.2f} s ({near.shape_a} of {r1}, "
-                    f"{near.shape_b} of {r2}; min {clearance_m * 1e3:g} mm)"
+                    f"collision: {r1} and {r2} cannot be shown {clearance_m * 1e3:g} mm apart from t={t0:.4f} "
+                    f"to {t1:.4f} s ({shapes})"
                 )
+            else:
+                d, t = near.distance * 1e3, near.sample * dt
+                when = f"t={t:.2f} s" if float(near.sample).is_integer() else f"t={t:.3f} s, between samples"
+                lines.append(f"collision: {r1} and {r2} come {d:.1f} mm apart at {when} ({shapes})")
     return lines
 
 

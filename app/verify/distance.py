@@ -9,7 +9,9 @@ tree from the robot's base at the cell's placement; a cube a robot carries rides
 more shape. Only the closest approach below a threshold (the clearance) is wanted: each shape's
 bounding sphere bounds every pair's distance from below, so coal is asked only about the pairs and
 samples whose bound is below it, nearest bound first, until no bound is below the closest distance
-found. Distances are signed, as coal gives them: negative where two shapes overlap.
+found. Distances are signed, as coal gives them: negative where two shapes overlap. Between samples the
+joints are taken to move linearly from one sample to the next: a bound on how far each shape can move
+over an interval shows each shape pair clear there, or the interval is halved until it does (below).
 """
 
 from __future__ import annotations
@@ -178,12 +180,18 @@ class Carried:
 
 @dataclass(frozen=True)
 class Approach:
-    """Where two robots come closest: signed distance (m), the sample, and the two shapes' names."""
+    """Where two robots come closest: signed distance (m), the sample, and the two shapes' names.
+
+    `sample` is fractional where the approach lies between two samples (its time is sample * dt). With
+    `unproven_until` set, nothing was found closer than the threshold but the stretch from `sample` to
+    it could not be shown clear either (`_between_samples`): `distance` is then the lowest bound there.
+    """
 
     distance: float
-    sample: int
+    sample: float
     shape_a: str
     shape_b: str
+    unproven_until: float | None = None
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -213,7 +221,7 @@ class _Placed:
         return 0 if which is None else int(which[m])
 
 
-def _placed(body: RobotBody, q: np.ndarray, carried: Carried | None) -> _Placed:
+def placed_shapes(body: RobotBody, q: np.ndarray, carried: Carried | None) -> _Placed:
     """The body's shapes at joint samples q (M, n), and one slot for the cube it carries, present while held."""
     M = len(q)
     links = body.link_poses(q)
@@ -276,24 +284,8 @@ def _candidates(a: _Placed, b: _Placed, below: float) -> tuple[np.ndarray, ...]:
     return m[order], i[order], j[order], bound[order]
 
 
-def closest_approach(
-    a: RobotBody,
-    q_a: np.ndarray,
-    b: RobotBody,
-    q_b: np.ndarray,
-    *,
-    below: float,
-    carried_a: Carried | None = None,
-    carried_b: Carried | None = None,
-) -> Approach | None:
-    """Where robots a and b come closest, if closer than `below` m: at joint samples q_a (M, n_a), q_b (M, n_b).
-
-    None when no two shapes come within `below`. Of equally close approaches the first sample's is
-    given. A cube a robot carries counts as part of it.
-    """
-    if len(q_a) != len(q_b):
-        raise DistanceError(f"{b.name}: q: {len(q_b)} samples for the {len(q_a)} of {a.name}")
-    pa, pb = _placed(a, q_a, carried_a), _placed(b, q_b, carried_b)
+def _closest_at_samples(pa: _Placed, pb: _Placed, below: float) -> Approach | None:
+    """Where two placed robots come closest at their samples, if closer than `below` m; the first of equals."""
     m_all, i_all, j_all, bound_all = _candidates(pa, pb, below)
     best: tuple[float, int, float, int] | None = None  # (distance, sample, bound, slot pair): the smallest
     best_names = ("", "")
@@ -330,4 +322,330 @@ def closest_approach(
                 best, best_names = key, (pa.names[ik][va], pb.names[jk][vb])
     if best is None or best[0] >= below:
         return None
-    return Approach(distance=best[0], sample=best[1], shape_a=best_names[0], shape_b=best_names[1])
+    return Approach(distance=best[0], sample=float(best[1]), shape_a=best_names[0], shape_b=best_names[1])
+
+
+# ------------------------------------------------------------------------------------------ between samples
+# A controller moves the joints linearly from one sample's setpoint to the next, so two arms can meet
+# between samples though clear at both. Each shape's bound on how far its points move over an interval
+# (motion_bounds) gives each shape pair a least distance over it (_between_samples); where that is under the
+# threshold the interval is halved and its middle measured, until each piece is shown clear, a pose
+# nearer than the threshold is found, or MAX_HALVINGS halvings leave a piece not shown clear.
+MAX_HALVINGS = 12  # halvings of one interval; then a piece still not shown clear is reported, never passed
+
+
+@dataclass(frozen=True, kw_only=True)
+class Sweep:
+    """`sweep`'s answer: where the robots come nearer than the threshold (None: nowhere), and the work done."""
+
+    approach: Approach | None
+    intervals: int  # sample intervals
+    subdivided: int  # of them, those halved: some shape pair's bound from its ends was under the threshold
+    evaluations: int  # shape pairs measured inside intervals (or at the end of one a cube is gripped in)
+
+
+def _moving_chain(body: RobotBody, link: str) -> list[Any]:
+    """The joints that move `link`, from the robot's base outwards."""
+    by_child = {j.child: j for j in body.joints}
+    chain = []
+    while link in by_child:
+        joint = by_child[link]
+        if joint.type != "fixed":
+            chain.append(joint)
+        link = joint.parent
+    return chain[::-1]
+
+
+@dataclass(frozen=True, kw_only=True)
+class _Spans:
+    """A robot's shape slots over its M-1 sample intervals: where each is, how far it can move, what it is.
+
+    A cube gripped or released inside an interval is carried over all of it, as held at the end that
+    holds it (more body than there is, never less); `clash` marks intervals whose two ends hold different
+    cubes, which one slot cannot stand for.
+    """
+
+    links: list[str]  # per slot, the link it rides on
+    end: np.ndarray  # (M-1,) int: the sample whose carried cube (and its place on the tool) the interval has
+    centres: tuple[np.ndarray, np.ndarray]  # (M-1, S, 3) m: bounding sphere centres at each interval's ends
+    radii: np.ndarray  # (M-1, S) m
+    present: np.ndarray  # (M-1, S) bool
+    reach: np.ndarray  # (M-1, S) m: how far any point of the slot can move over the interval
+    clash: np.ndarray  # (M-1,) bool
+
+
+def motion_bounds(body: RobotBody, q: np.ndarray, carried: Carried | None, placed: _Placed) -> _Spans:
+    """The body's slots over each sample interval, and for each a sound bound on how far its points move.
+
+    Over an interval the joints move as q(s) = q_m + s (q_(m+1) - q_m), s from 0 to 1. A point x on a link
+    that joints j_1 .. j_k move (base outwards) moves at dx/ds = sum_i dq_i u_i, where |u_i| is x's
+    distance from joint i's axis if it turns, or the length of its axis as written if it slides. That
+    distance is not changed by joints j_1 .. j_i (they carry x and the axis together, and joint i turns x
+    about that very axis), only by those beyond i, at a rate of at most L_i = sum_(l > i) |dq_l| R_l; so
+    over the interval it stays within min(r_i(0) + s L_i, r_i(1) + (1 - s) L_i) <= R_i = (r_i(0) + r_i(1) +
+    L_i) / 2, where r_i(end) = the distance of the shape's bounding sphere centre from the axis plus the
+    sphere's radius. From j_k (L_k = 0) inwards this gives the reach L_0 = sum_i |dq_i| R_i, and no point
+    of the shape moves more than s L_0 over any part s of the interval.
+    """
+    M, S = len(q), len(placed.names)
+    n = M - 1  # intervals: at least one (sweep sees to it)
+    links = body.link_poses(q)
+    slot_links = [s.link for s in body.shapes] + ([carried.frame] if carried is not None else [])
+    present = placed.present[:-1] | placed.present[1:]
+    centres = (placed.centres[:-1].copy(), placed.centres[1:].copy())
+    radii = np.maximum(placed.radii[:-1], placed.radii[1:])
+    first = np.arange(n)
+    end, clash = first, np.zeros(n, dtype=bool)
+    if carried is not None:
+        s_cube = S - 1
+        held = placed.present[:, s_cube]
+        which = placed.which[s_cube]
+        assert which is not None
+        end = np.where(held[:-1], first, first + 1)
+        clash = held[:-1] & held[1:] & (which[:-1] != which[1:])
+        centre_on_tool = carried.T_frame_cube[end, :3, 3]
+        T_tool = links[carried.frame]
+        for k, rows in ((0, slice(0, n)), (1, slice(1, M))):
+            centres[k][:, s_cube] = (
+                np.einsum("mij,mj->mi", T_tool[rows, :3, :3], centre_on_tool) + T_tool[rows, :3, 3]
+            )
+    dq = np.abs(q[1:] - q[:-1])
+    reach = np.zeros((n, S))
+    for s, link in enumerate(slot_links):
+        beyond = np.zeros(n)  # L_i of the joint at hand: what the joints beyond it can do
+        for joint in reversed(_moving_chain(body, link)):
+            axis = np.asarray(joint.axis if joint.axis is not None else (1.0, 0.0, 0.0), dtype=float)
+            if joint.type == "prismatic":
+                R = np.full(n, float(np.linalg.norm(axis)))
+            else:
+                T = links[joint.child]  # the axis runs through the child's origin, fixed in the child's frame
+                u = np.einsum("mij,j->mi", T[:, :3, :3], axis / np.linalg.norm(axis))
+                r_end = []
+                for k, rows in ((0, slice(0, n)), (1, slice(1, M))):
+                    off = centres[k][:, s] - T[rows, :3, 3]
+                    across = off - np.einsum("mi,mi->m", off, u[rows])[:, None] * u[rows]
+                    r_end.append(np.linalg.norm(across, axis=1) + radii[:, s])
+                R = (r_end[0] + r_end[1] + beyond) / 2
+            beyond = beyond + dq[:, body.joint_names.index(joint.name)] * R
+        reach[:, s] = beyond
+    return _Spans(
+        links=slot_links, end=end, centres=centres, radii=radii, present=present, reach=reach, clash=clash
+    )
+
+
+@dataclass(frozen=True, kw_only=True)
+class _Side:
+    """One robot of the pair as the check between samples needs it."""
+
+    body: RobotBody
+    q: np.ndarray  # (M, n)
+    carried: Carried | None
+    placed: _Placed
+    spans: _Spans
+
+    def poses(self, m: np.ndarray, s: np.ndarray, slots: np.ndarray) -> tuple[np.ndarray, list[int]]:
+        """(K, 4, 4) world poses of slots (K,) at fractions s (K,) of intervals m (K,), and their geometries."""
+        q_at = self.q[m] + s[:, None] * (self.q[m + 1] - self.q[m])
+        links = self.body.link_poses(q_at)
+        poses = np.empty((len(m), 4, 4))
+        kinds = [0] * len(m)
+        for slot in np.unique(slots).tolist():
+            rows = slots == slot
+            T_link = links[self.spans.links[slot]][rows]
+            if slot < len(self.body.shapes):
+                poses[rows] = T_link @ self.body.shapes[slot].T_link_shape
+            else:  # the carried cube, as held at the end of its interval that holds it
+                assert self.carried is not None
+                e = self.spans.end[m[rows]]
+                poses[rows] = T_link @ self.carried.T_frame_cube[e]
+                for k, v in zip(np.flatnonzero(rows).tolist(), e.tolist(), strict=True):
+                    kinds[k] = self.placed.variant(slot, v)
+        return poses, kinds
+
+    def name(self, slot: int, m: int) -> str:
+        """The slot's name in interval m."""
+        kind = self.placed.variant(slot, int(self.spans.end[m])) if slot >= len(self.body.shapes) else 0
+        return self.placed.names[slot][kind]
+
+
+class _Measure:
+    """Shape pairs of two robots measured by coal inside sample intervals, the joints interpolated linearly."""
+
+    def __init__(self, a: _Side, b: _Side) -> None:
+        self.a, self.b = a, b
+        self.computers: dict[tuple[int, int, int, int], Any] = {}
+        self.count = 0  # pairs measured
+
+    def __call__(self, m: np.ndarray, s: np.ndarray, i: np.ndarray, j: np.ndarray) -> np.ndarray:
+        """(K,) m: signed distance of slot i[k] of a and slot j[k] of b at fraction s[k] of interval m[k]."""
+        T_a, kind_a = self.a.poses(m, s, i)
+        T_b, kind_b = self.b.poses(m, s, j)
+        T_ab = np.linalg.inv(T_a) @ T_b  # b in a's frame: coal measures the pair at one relative pose
+        R, p = np.ascontiguousarray(T_ab[:, :3, :3]), np.ascontiguousarray(T_ab[:, :3, 3])
+        request, result = coal.DistanceRequest(), coal.DistanceResult()
+        identity, relative = coal.Transform3s(), coal.Transform3s()
+        out = np.empty(len(m))
+        for k, (ik, jk) in enumerate(zip(i.tolist(), j.tolist(), strict=True)):
+            key = (ik, kind_a[k], jk, kind_b[k])
+            if key not in self.computers:
+                ga, gb = self.a.placed.geometries[ik][kind_a[k]], self.b.placed.geometries[jk][kind_b[k]]
+                self.computers[key] = coal.ComputeDistance(ga, gb)
+            relative.setRotation(R[k])
+            relative.setTranslation(p[k])
+            result.clear()
+            self.computers[key](identity, relative, request, result)
+            out[k] = result.min_distance
+        self.count += len(m)
+        return out
+
+
+def _pairs_near(a: _Spans, b: _Spans, below: float) -> tuple[np.ndarray, ...]:
+    """(interval, slot of a, slot of b, reach) of every pair whose bound from their spheres is under `below`.
+
+    A pair's spheres are at least |c_a - c_b| - r_a - r_b apart at each end of the interval, so by the
+    bound of `_between_samples` the pair needs coal only where that gives less than `below`.
+    """
+    n = len(a.reach)
+    found: list[tuple[np.ndarray, ...]] = []
+    skip = a.clash | b.clash  # reported whole, not measured
+    for m0 in range(0, n, BOUND_BLOCK):
+        rows = slice(m0, min(m0 + BOUND_BLOCK, n))
+        apart = []
+        for k in (0, 1):
+            gap = a.centres[k][rows, :, None, :] - b.centres[k][rows, None, :, :]
+            apart.append(np.sqrt(np.einsum("mabk,mabk->mab", gap, gap)))
+        radii = a.radii[rows, :, None] + b.radii[rows, None, :]
+        reach = a.reach[rows, :, None] + b.reach[rows, None, :]
+        near = ((apart[0] + apart[1] - 2 * radii - reach) / 2 < below) & a.present[rows, :, None]
+        near &= b.present[rows, None, :] & ~skip[rows, None, None]
+        m, i, j = np.nonzero(near)
+        found.append((m + m0, i, j, reach[m, i, j]))
+    if not found:
+        return np.zeros(0, dtype=int), np.zeros(0, dtype=int), np.zeros(0, dtype=int), np.zeros(0)
+    return tuple(np.concatenate(x) for x in zip(*found, strict=True))
+
+
+def _between_samples(measure: _Measure, below: float, max_halvings: int) -> tuple[Approach | None, int]:
+    """The nearest pose under `below` m found between samples, else the first stretch not shown clear.
+
+    Over an interval a pair of shapes whose points move at most R_a and R_b is, at part s of it, at least
+    max(d_0 - s R, d_1 - (1 - s) R) >= (d_0 + d_1 - R) / 2 apart (R = R_a + R_b; shapes moved at most e
+    come at most e nearer). With both ends at `below` or more (> 0) and that bound at `below` or more, no
+    pose in between is nearer, nor can they pass through each other. Also returns how many intervals
+    had to be halved.
+    """
+    sa, sb = measure.a.spans, measure.b.spans
+    n, B = len(sa.reach), sb.reach.shape[1]
+    found: list[tuple[float, float, int, int, int]] = []  # (distance, sample, pair order, slot of a, of b)
+    pieces: list[tuple[float, float, float, int, int]] = []  # (from, to, bound, slots): not shown clear
+    clash = np.flatnonzero(sa.clash | sb.clash)
+    pieces += [(float(m), float(m) + 1, -math.inf, 0, 0) for m in clash.tolist()]
+    m_p, i_p, j_p, R_p = _pairs_near(sa, sb, below)
+    lo, hi = np.zeros(len(m_p)), np.ones(len(m_p))
+    d_lo, d_hi = measure(m_p, lo, i_p, j_p), measure(m_p, hi, i_p, j_p)
+    keep = np.ones(len(m_p), dtype=bool)
+    for side, d_end in ((0.0, d_lo), (1.0, d_hi)):  # under `below` only with a cube gripped inside the interval
+        for k in np.flatnonzero(d_end < below).tolist():
+            found.append(
+                (float(d_end[k]), float(m_p[k]) + side, int(i_p[k] * B + j_p[k]), int(i_p[k]), int(j_p[k]))
+            )
+        keep &= d_end >= below
+    keep &= (d_lo + d_hi - R_p) / 2 < below
+    m_p, i_p, j_p, R_p, lo, hi, d_lo, d_hi = (x[keep] for x in (m_p, i_p, j_p, R_p, lo, hi, d_lo, d_hi))
+    subdivided = len(np.union1d(m_p, clash))
+    for _ in range(max_halvings):
+        if not len(m_p):
+            break
+        mid = (lo + hi) / 2
+        d_mid = measure(m_p, mid, i_p, j_p)
+        half = (hi - lo) / 2 * R_p  # each half's reach
+        for k in np.flatnonzero(d_mid < below).tolist():
+            found.append(
+                (float(d_mid[k]), float(m_p[k] + mid[k]), int(i_p[k] * B + j_p[k]), int(i_p[k]), int(j_p[k]))
+            )
+        left = np.flatnonzero((d_mid >= below) & ((d_lo + d_mid - half) / 2 < below))
+        right = np.flatnonzero((d_mid >= below) & ((d_mid + d_hi - half) / 2 < below))
+        lo, hi = np.concatenate([lo[left], mid[right]]), np.concatenate([mid[left], hi[right]])
+        d_lo, d_hi = np.concatenate([d_lo[left], d_mid[right]]), np.concatenate([d_mid[left], d_hi[right]])
+        both = np.concatenate([left, right])
+        m_p, i_p, j_p, R_p = m_p[both], i_p[both], j_p[both], R_p[both]
+    if found:
+        distance, sample, _, i, j = min(found)
+        m = min(int(sample), n - 1)
+        approach = Approach(
+            distance=distance, sample=sample, shape_a=measure.a.name(i, m), shape_b=measure.b.name(j, m)
+        )
+        return approach, subdivided
+    bounds = (d_lo + d_hi - (hi - lo) * R_p) / 2
+    rows = zip(m_p.tolist(), lo.tolist(), hi.tolist(), bounds.tolist(), i_p.tolist(), j_p.tolist(), strict=True)
+    pieces += [(m + x, m + y, z, i, j) for m, x, y, z, i, j in rows]
+    if not pieces:
+        return None, subdivided
+    pieces.sort()
+    start, until, lowest, i, j = pieces[0]
+    for x, y, z, _, _ in pieces[1:]:  # the first stretch, with every piece that continues it
+        if x > until:
+            break
+        until, lowest = max(until, y), min(lowest, z)
+    m = int(start)
+    approach = Approach(
+        distance=lowest,
+        sample=start,
+        shape_a=measure.a.name(i, m),
+        shape_b=measure.b.name(j, m),
+        unproven_until=until,
+    )
+    return approach, subdivided
+
+
+def sweep(
+    a: RobotBody,
+    q_a: np.ndarray,
+    b: RobotBody,
+    q_b: np.ndarray,
+    *,
+    below: float,
+    carried_a: Carried | None = None,
+    carried_b: Carried | None = None,
+    max_halvings: int = MAX_HALVINGS,
+) -> Sweep:
+    """`closest_approach`, with how much work it took (intervals subdivided, pairs measured between samples)."""
+    q_a, q_b = np.asarray(q_a, dtype=float), np.asarray(q_b, dtype=float)
+    if len(q_a) != len(q_b):
+        raise DistanceError(f"{b.name}: q: {len(q_b)} samples for the {len(q_a)} of {a.name}")
+    if not below > 0:
+        raise DistanceError(f"below: {below} m: the check between samples needs a positive threshold")
+    pa, pb = placed_shapes(a, q_a, carried_a), placed_shapes(b, q_b, carried_b)
+    intervals = max(len(q_a) - 1, 0)
+    at_samples = _closest_at_samples(pa, pb, below)
+    if at_samples is not None or not intervals:
+        return Sweep(approach=at_samples, intervals=intervals, subdivided=0, evaluations=0)
+    side_a = _Side(body=a, q=q_a, carried=carried_a, placed=pa, spans=motion_bounds(a, q_a, carried_a, pa))
+    side_b = _Side(body=b, q=q_b, carried=carried_b, placed=pb, spans=motion_bounds(b, q_b, carried_b, pb))
+    measure = _Measure(side_a, side_b)
+    approach, subdivided = _between_samples(measure, below, max_halvings)
+    return Sweep(approach=approach, intervals=intervals, subdivided=subdivided, evaluations=measure.count)
+
+
+def closest_approach(
+    a: RobotBody,
+    q_a: np.ndarray,
+    b: RobotBody,
+    q_b: np.ndarray,
+    *,
+    below: float,
+    carried_a: Carried | None = None,
+    carried_b: Carried | None = None,
+    max_halvings: int = MAX_HALVINGS,
+) -> Approach | None:
+    """Where robots a and b come closer than `below` m (> 0): at joint samples q_a (M, n_a), q_b (M, n_b), or
+    between two, joints moving linearly from one sample to the next.
+
+    The samples first: the nearest approach there (the first of equals). If none, the intervals between
+    them (`_between_samples`): the nearest pose found under `below` there (its sample fractional), else
+    the first stretch that could not be shown clear in `max_halvings` halvings (`unproven_until` set).
+    None when the two stay `below` apart at every instant. A cube a robot carries counts as part of it.
+    """
+    return sweep(
+        a, q_a, b, q_b, below=below, carried_a=carried_a, carried_b=carried_b, max_halvings=max_halvings
+    ).approach

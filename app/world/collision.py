@@ -12,6 +12,12 @@ nearest. The line checks its own layouts and runs with it; the verifier has its 
 A cube a robot carries (a Payload: from its grip to its release, rigid on the tool) is measured as part
 of that robot's body.
 
+Samples are not the motion: two arms clear at two samples can cross in between. `swept_clearance` checks
+every instant, under the controller's model of the motion between samples (joints moving linearly from
+one sample's setpoint to the next): a sound bound on how far each shape can move over an interval
+(`motion_reach`) bounds the distance inside it from the distances at its ends, and intervals the bound cannot
+show clear are halved and measured again.
+
 Distances are signed, as coal gives them: positive apart, 0 touching, negative when the shapes overlap
 (the penetration depth). A mesh is a BVH of its triangles: coal measures its surface, so a mesh wholly
 inside another shape reads as the depth of its triangles there, not of its volume.
@@ -333,15 +339,16 @@ class _Posed:
 
 
 # --------------------------------------------------------------------------------------------- distances
-def _nearest(a: _Posed, b: _Posed, exact_below: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _nearest(a: _Posed, b: _Posed, exact_below: float | np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per sample the signed distance (M,) m between the nearest shapes of two sets, and their indices.
 
     Each pair's bounding spheres bound its distance from below; per sample, pairs are asked of coal
     in order of that bound until the next bound is no smaller than the best distance found (or than
-    `exact_below`), so the answer is exact wherever it is below `exact_below` and elsewhere a lower
-    bound no smaller than it.
+    `exact_below`, m, one for all samples or (M,) one each), so the answer is exact wherever it is
+    below `exact_below` and elsewhere a lower bound no smaller than it.
     """
     M, A, B = len(a.centres), len(a.radii), len(b.radii)
+    exact_below = np.broadcast_to(np.asarray(exact_below, dtype=float), (M,))
     d = np.full(M, math.inf)
     ia, ib = np.zeros(M, dtype=int), np.zeros(M, dtype=int)
     if not (M and A and B):
@@ -358,6 +365,7 @@ def _nearest(a: _Posed, b: _Posed, exact_below: float) -> tuple[np.ndarray, np.n
     ia[:], ib[:] = np.divmod(nearest_bound, B)
     d[:] = lower[np.arange(M), nearest_bound]  # a lower bound, replaced below wherever it is under exact_below
     rows = np.flatnonzero(d < exact_below)  # only these samples need coal at all
+    limit = exact_below[rows]
     order = np.argsort(lower[rows], axis=1, kind="stable")
     sorted_lower = np.take_along_axis(lower[rows], order, axis=1)
     best = np.full(len(rows), math.inf)  # the nearest exact distance found so far, per row
@@ -369,7 +377,7 @@ def _nearest(a: _Posed, b: _Posed, exact_below: float) -> tuple[np.ndarray, np.n
     request, result = coal.DistanceRequest(), coal.DistanceResult()
     identity, tf = coal.Transform3s(), coal.Transform3s()
     for rank in range(A * B):
-        todo = np.flatnonzero(sorted_lower[:, rank] < np.minimum(best, exact_below))
+        todo = np.flatnonzero(sorted_lower[:, rank] < np.minimum(best, limit))
         if not len(todo):
             break
         i_all, j_all = np.divmod(order[todo, rank], B)
@@ -392,8 +400,8 @@ def _nearest(a: _Posed, b: _Posed, exact_below: float) -> tuple[np.ndarray, np.n
         ia[m_all[better]], ib[m_all[better]] = i_all[better], j_all[better]
     # Where the best exact distance is at or above exact_below, the pairs never asked are bounded by their
     # spheres at exact_below or more: the smaller of the two is a true lower bound, no smaller than exact_below.
-    far = best >= exact_below
-    unasked = np.where(sorted_lower >= exact_below, sorted_lower, math.inf).min(axis=1, initial=math.inf)
+    far = best >= limit
+    unasked = np.where(sorted_lower >= limit[:, None], sorted_lower, math.inf).min(axis=1, initial=math.inf)
     d[rows] = np.where(far, np.minimum(best, unasked), best)
     return d, ia, ib
 
@@ -483,3 +491,281 @@ def distance_to_box(
     )
     d, _, _ = _nearest(body._posed(q), box, math.inf)
     return d
+
+
+# ------------------------------------------------------------------------------------- between samples
+MAX_HALVINGS = 12  # halvings of one sample interval before a stretch not shown clear is reported unproven
+
+
+@dataclass(frozen=True, kw_only=True)
+class Breach:
+    """Two bodies closer than a clearance at one instant (proven), or a stretch not shown clear (not proven).
+
+    `at` and `until` count samples, fractional between two (times are at * dt). Proven: the bodies are
+    `distance` m apart at `at` (== until), `shapes` the nearest pair there. Not proven: over [at, until]
+    the bound stayed under the clearance after MAX_HALVINGS halvings; `distance` is the lowest bound
+    there (-inf where nothing could be measured), `shapes` the nearest pair at its ends.
+    """
+
+    distance: float
+    at: float
+    until: float
+    shapes: tuple[str, str]
+    proven: bool
+
+
+@dataclass(frozen=True, kw_only=True)
+class SweptClearance:
+    """`swept_clearance`'s answer: the breach (None: clear at every instant) and what the proof took."""
+
+    breach: Breach | None
+    intervals: int  # sample intervals checked
+    subdivided: int  # of them, those whose first bound could not show them clear
+    evaluations: int  # poses measured between samples
+
+
+def _moving_joints(body: Body) -> dict[str, list[Any]]:
+    """Per link, the joints that move it, from the root outwards (fixed joints left out)."""
+    chains: dict[str, list[Any]] = {body._root: []}
+    for j in body._joints:  # parents before children
+        chains[j.child] = chains[j.parent] + ([] if j.type == "fixed" else [j])
+    return chains
+
+
+@dataclass(frozen=True, kw_only=True)
+class _Held:
+    """Per sample interval (M-1 of them), which end's carried cube rides on the tool throughout it.
+
+    A cube gripped or released between two samples is counted as carried over the whole interval, from
+    the end that holds it: more body than there is, never less. `clash`: each end holds a different cube
+    (a release and the next grip within one interval), which one slot cannot stand for.
+    """
+
+    end: np.ndarray  # (M-1,) int: the sample whose cube (and its pose on the tool) the interval carries
+    changes: np.ndarray  # (M-1,) bool: the two ends do not carry the same thing
+    clash: np.ndarray  # (M-1,) bool
+
+
+def held_cubes(payload: Payload | None, M: int) -> _Held:
+    m = np.arange(max(M - 1, 0))
+    if payload is None:
+        return _Held(end=m, changes=np.zeros(len(m), dtype=bool), clash=np.zeros(len(m), dtype=bool))
+    size, cube = np.asarray(payload.size, dtype=float), np.asarray(payload.cube, dtype=object)
+    held0, held1 = size[:-1] > 0, size[1:] > 0
+    same = (cube[:-1] == cube[1:]) & (size[:-1] == size[1:])
+    return _Held(
+        end=np.where(held0, m, m + 1),
+        changes=(held0 != held1) | (held0 & held1 & ~same),
+        clash=held0 & held1 & ~same,
+    )
+
+
+def _payload_rows(payload: Payload | None, held: _Held, m: np.ndarray) -> Payload | None:
+    """The payload at rows within intervals m (K,): each interval's carried cube, posed as at its end."""
+    if payload is None:
+        return None
+    e = held.end[m]
+    cube = tuple(payload.cube[k] for k in e.tolist())
+    return Payload(
+        frame=payload.frame, size=np.asarray(payload.size)[e], T_frame_cube=payload.T_frame_cube[e], cube=cube
+    )
+
+
+def motion_reach(body: Body, q: np.ndarray, payload: Payload | None, held: _Held) -> np.ndarray:
+    """(M-1, S) m: over each sample interval, how far any point of each shape can move (a sound bound).
+
+    Shapes as `link_shapes`, then the carried cube (0 where neither end carries one).
+
+    Between samples m and m+1 the joints move linearly, q(s) = q_m + s dq, s in [0, 1]. A point x of a
+    shape on a link moved by joints j_1 .. j_k (root outwards) then has velocity
+        dx/ds = sum_i dq_i v_i,   |v_i| = rho_i(s), the distance of x from joint i's axis (revolute),
+                                  |v_i| = |axis_i| (prismatic: URDF axes are not normalised),
+    so |x(s) - x(s')| <= |s - s'| L with L = sum_i |dq_i| R_i and R_i >= rho_i(s) for all s (R_i = |axis_i|
+    for a prismatic joint). rho_i is not changed by joints j_1 .. j_i (they carry x and axis i together,
+    and joint i turns x about its own axis), only by j_(i+1) .. j_k, whose sum L_i = sum_(l > i) |dq_l| R_l
+    bounds its rate; so rho_i(s) <= min(rho_i(0) + s L_i, rho_i(1) + (1 - s) L_i) <= R_i with
+        R_i = (rho_i(0) + rho_i(1) + L_i) / 2,   rho_i(end) <= |centre - axis_i|_perp + radius
+    (the shape's bounding sphere at that end), computed from j_k (L_k = 0) inwards. The carried cube is a
+    shape on the tool frame.
+    """
+    M = len(q)
+    if M < 2:
+        return np.zeros((0, len(body.link_shapes) + (payload is not None)))
+    links = body.link_poses(q)
+    chains = _moving_joints(body)
+    dq = np.abs(np.diff(q, axis=0))  # (M-1, n)
+    tracks: list[tuple[str, np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = []  # link, c0, c1, radius, present
+    for s in body.link_shapes:
+        c_link = s.T_link_shape[:3, :3] @ s.center_shape + s.T_link_shape[:3, 3]
+        c = links[s.link][:, :3, :3] @ c_link + links[s.link][:, :3, 3]
+        tracks.append((s.link, c[:-1], c[1:], np.full(M - 1, s.radius), np.ones(M - 1, dtype=bool)))
+    if payload is not None:
+        e = held.end
+        T_frame = links[payload.frame]
+        p_local = np.asarray(payload.T_frame_cube)[e, :3, 3]  # the cube's centre on the tool, from its end
+        c0 = np.einsum("mij,mj->mi", T_frame[:-1, :3, :3], p_local) + T_frame[:-1, :3, 3]
+        c1 = np.einsum("mij,mj->mi", T_frame[1:, :3, :3], p_local) + T_frame[1:, :3, 3]
+        size = np.asarray(payload.size, dtype=float)
+        radius = np.maximum(size[:-1], size[1:]) * math.sqrt(3) / 2
+        tracks.append((payload.frame, c0, c1, radius, radius > 0))
+    reach = np.zeros((M - 1, len(tracks)))
+    for k, (link, c0, c1, radius, present) in enumerate(tracks):
+        inner = np.zeros(M - 1)  # L_i: the bound of the joints outward of the one at hand
+        for j in reversed(chains[link]):
+            axis = np.asarray(j.axis if j.axis is not None else [1.0, 0.0, 0.0], dtype=float)
+            if j.type == "prismatic":
+                R = np.full(M - 1, float(np.linalg.norm(axis)))
+            else:
+                T = links[j.child]  # the joint's axis passes through its child's origin, fixed in its frame
+                w = T[:, :3, :3] @ (axis / np.linalg.norm(axis))
+                o = T[:, :3, 3]
+                rho = []
+                for c, rows in ((c0, slice(0, M - 1)), (c1, slice(1, M))):
+                    r = c - o[rows]
+                    r -= np.einsum("mk,mk->m", r, w[rows])[:, None] * w[rows]
+                    rho.append(np.linalg.norm(r, axis=1) + radius)
+                R = (rho[0] + rho[1] + inner) / 2
+            inner = inner + dq[:, body.joint_names.index(j.name)] * R
+        reach[:, k] = np.where(present, inner, 0.0)
+    return reach
+
+
+def _between(
+    a: Body,
+    q_a: np.ndarray,
+    pay_a: Payload | None,
+    held_a: _Held,
+    b: Body,
+    q_b: np.ndarray,
+    pay_b: Payload | None,
+    held_b: _Held,
+    where: tuple[np.ndarray, np.ndarray],
+    exact_below: np.ndarray,
+) -> tuple[np.ndarray, tuple[_Posed, _Posed, np.ndarray, np.ndarray]]:
+    """Distances (K,) m at `where` = (intervals m (K,), fractions s (K,) of them), joints interpolated linearly.
+
+    Exact below exact_below (K,) m, a lower bound no smaller than it elsewhere; each interval carries its
+    cube (_Held). Also the posed shapes and each row's nearest pair, to name them.
+    """
+    m, s = where
+    w = s[:, None]
+    qa = (1.0 - w) * q_a[m] + w * q_a[m + 1]
+    qb = (1.0 - w) * q_b[m] + w * q_b[m + 1]
+    pa, pb = a._posed(qa, _payload_rows(pay_a, held_a, m)), b._posed(qb, _payload_rows(pay_b, held_b, m))
+    d, ia, ib = _nearest(pa, pb, exact_below)
+    return d, (pa, pb, ia, ib)
+
+
+def swept_clearance(
+    a: Body,
+    q_a: np.ndarray,
+    b: Body,
+    q_b: np.ndarray,
+    *,
+    clearance: float = CLEARANCE_M,
+    payload_a: Payload | None = None,
+    payload_b: Payload | None = None,
+    max_halvings: int = MAX_HALVINGS,
+) -> SweptClearance:
+    """Whether bodies a and b keep `clearance` m apart at every instant, between samples as well as at them.
+
+    q_a (M, n_a) and q_b (M, n_b) are the two bodies' joints at the same M samples; a payload is the cubes
+    a body carries. The motion between two samples is the controller's: joints interpolated linearly.
+    The samples are measured first (the closest one under the clearance is the breach, as `min_distance`
+    finds it). Then each interval: where no point of a moves more than R_a over it, nor of b more than
+    R_b (`motion_reach`), the distance at part s of it is at least d_m - s R and at least d_(m+1) - (1 - s) R
+    (R = R_a + R_b: shapes moved at most e come at most e nearer), so at least (d_m + d_(m+1) - R) / 2
+    anywhere in it. An interval whose bound is under the clearance is halved (each half has half the
+    reach) and its middle measured, again and again, until each piece is shown clear, a pose under the
+    clearance is found (a proven breach: the nearest found is reported, at its fractional sample), or
+    `max_halvings` halvings leave a piece not shown clear (a breach not proven: never passed). The
+    clearance must be positive: then two shapes cannot pass through each other unseen either.
+    """
+    q_a, q_b = a._q(q_a), b._q(q_b)
+    if len(q_a) != len(q_b):
+        raise CollisionError(f"q_b: {len(q_b)} samples for the {len(q_a)} of q_a")
+    if not clearance > 0:
+        raise CollisionError(f"clearance: must be positive, got {clearance}")
+    M = len(q_a)
+    held_a, held_b = held_cubes(payload_a, M), held_cubes(payload_b, M)
+    # (M-1,) m: the bodies' largest reach, each over its shapes (a pair's is at most the sum)
+    reach_a = motion_reach(a, q_a, payload_a, held_a).max(axis=1, initial=0.0)
+    reach = reach_a + motion_reach(b, q_b, payload_b, held_b).max(axis=1, initial=0.0)
+    around = np.maximum(np.append(reach, 0.0), np.insert(reach, 0, 0.0))  # per sample, its intervals' largest
+    posed_a, posed_b = a._posed(q_a, payload_a), b._posed(q_b, payload_b)
+    d, ia, ib = _nearest(posed_a, posed_b, clearance + around)
+    if M and float(d.min()) < clearance:
+        m = int(np.argmin(d))
+        names = (posed_a.name(int(ia[m]), m), posed_b.name(int(ib[m]), m))
+        breach = Breach(distance=float(d[m]), at=float(m), until=float(m), shapes=names, proven=True)
+        return SweptClearance(breach=breach, intervals=max(M - 1, 0), subdivided=0, evaluations=0)
+    if M < 2:
+        return SweptClearance(breach=None, intervals=0, subdivided=0, evaluations=0)
+
+    def measure(m: np.ndarray, s: np.ndarray, exact_below: np.ndarray) -> tuple[np.ndarray, Any]:
+        return _between(a, q_a, payload_a, held_a, b, q_b, payload_b, held_b, (m, s), exact_below)
+
+    def names_at(posed: Any, k: int) -> tuple[str, str]:
+        pa, pb, i, j = posed
+        return pa.name(int(i[k]), k), pb.name(int(j[k]), k)
+
+    found: list[Breach] = []
+    evaluations = 0
+    d0, d1 = d[:-1].copy(), d[1:].copy()
+    # where a cube is gripped or released between two samples, the interval carries it at both ends
+    changes = np.flatnonzero(held_a.changes | held_b.changes)
+    for end, dist in ((0.0, d0), (1.0, d1)):
+        if len(changes):
+            got, posed = measure(changes, np.full(len(changes), end), clearance + reach[changes])
+            evaluations += len(changes)
+            dist[changes] = got
+            for k in np.flatnonzero(got < clearance).tolist():
+                at = float(changes[k]) + end
+                found.append(
+                    Breach(distance=float(got[k]), at=at, until=at, shapes=names_at(posed, k), proven=True)
+                )
+    clash = held_a.clash | held_b.clash
+    bound = (d0 + d1 - reach) / 2
+    todo = np.flatnonzero((bound < clearance) & ~clash & (np.minimum(d0, d1) >= clearance))
+    subdivided = len(todo) + int(clash.sum())
+    unproven: list[tuple[float, float, float]] = [
+        (float(m), float(m) + 1, -math.inf) for m in np.flatnonzero(clash)
+    ]
+    m_p, lo, hi = todo, np.zeros(len(todo)), np.ones(len(todo))
+    d_lo, d_hi = d0[todo], d1[todo]
+    for _ in range(max_halvings):
+        if not len(m_p):
+            break
+        mid = (lo + hi) / 2
+        half = (hi - lo) / 2 * reach[m_p]  # each half's reach
+        d_mid, posed = measure(m_p, mid, clearance + half)
+        evaluations += len(m_p)
+        close = d_mid < clearance
+        for k in np.flatnonzero(close).tolist():
+            at = float(m_p[k] + mid[k])
+            found.append(Breach(distance=float(d_mid[k]), at=at, until=at, shapes=names_at(posed, k), proven=True))
+        left = ~close & ((d_lo + d_mid - half) / 2 < clearance)
+        right = ~close & ((d_mid + d_hi - half) / 2 < clearance)
+        m_p = np.concatenate([m_p[left], m_p[right]])
+        lo, hi = np.concatenate([lo[left], mid[right]]), np.concatenate([mid[left], hi[right]])
+        d_lo, d_hi = np.concatenate([d_lo[left], d_mid[right]]), np.concatenate([d_mid[left], d_hi[right]])
+    if found:
+        breach = min(found, key=lambda x: (x.distance, x.at))
+        return SweptClearance(breach=breach, intervals=M - 1, subdivided=subdivided, evaluations=evaluations)
+    bounds = (d_lo + d_hi - (hi - lo) * reach[m_p]) / 2
+    unproven += [(float(m + x), float(m + y), float(z)) for m, x, y, z in zip(m_p, lo, hi, bounds, strict=True)]
+    if not unproven:
+        return SweptClearance(breach=None, intervals=M - 1, subdivided=subdivided, evaluations=evaluations)
+    unproven.sort()
+    start, until, lowest = unproven[0]
+    for x, y, z in unproven[1:]:  # the first stretch, with the pieces that continue it
+        if x > until:
+            break
+        until, lowest = max(until, y), min(lowest, z)
+    ends = np.array([start, until])
+    m_end = np.minimum(np.floor(ends), M - 2).astype(int)
+    dist, posed = measure(m_end, ends - m_end, np.full(2, math.inf))
+    breach = Breach(
+        distance=lowest, at=start, until=until, shapes=names_at(posed, int(np.argmin(dist))), proven=False
+    )
+    return SweptClearance(breach=breach, intervals=M - 1, subdivided=subdivided, evaluations=evaluations)

@@ -217,3 +217,26 @@ def test_a_fifo_as_a_user_robot_folders_robot_json_is_refused_in_one_line_withou
     )  # fmt: skip
     line = _refused_in_one_line(out.returncode, out.stderr)
     assert f"{folder / 'robot.json'}" in line, line  # the robot loader's own words: not a usable robot.json
+
+
+def test_a_fifo_as_a_user_robots_urdf_is_refused_in_one_line_by_the_planner_and_the_verifier(tmp_path):
+    """The URDF is read by the robot model (strict XML, then yourdfpy), and by the verifier's replay of a
+    program naming the folder: a FIFO there hung both."""
+    folder = tmp_path / "myarm"
+    shutil.copytree(ROBOTS_DIR / "arm4", folder)
+    scene = json.loads((SCENES_DIR / "paper.json").read_text())
+    scene["robot"]["model"] = str(folder)
+    (tmp_path / "scene.json").write_text(json.dumps(scene))
+    program = tmp_path / "p.json"
+    made = subprocess.run(
+        [sys.executable, "-m", "app", "plan", "--scene", str(tmp_path / "scene.json"), "--planner", "greedy",
+         "-o", str(program)], capture_output=True, text=True, cwd=DATA_ROOT, timeout=600,
+    )  # fmt: skip
+    assert made.returncode == 0, made.stderr
+    (folder / "robot.urdf").unlink()
+    os.mkfifo(folder / "robot.urdf")
+    for argv in (["plan", "--scene", str(tmp_path / "scene.json")], ["verify", str(program)]):
+        cmd = [sys.executable, "-m", "app", *argv]
+        out = subprocess.run(cmd, capture_output=True, text=True, cwd=DATA_ROOT, timeout=FIFO_TIMEOUT_S)
+        line = _refused_in_one_line(out.returncode, out.stderr)
+        assert f"{folder / 'robot.urdf'}: is a FIFO (named pipe), not a regular file" in line, (argv, line)

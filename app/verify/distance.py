@@ -27,6 +27,7 @@ import numpy as np
 import yourdfpy
 
 from app.errors import SortCellError
+from app.io.reading import check_regular_file
 from app.verify.replay import JOINT_TYPES, child_poses
 from app.verify.scene import base_pose
 
@@ -58,6 +59,7 @@ def _mesh(filename: str, scale: Any, folder: Path, source: str) -> tuple[Any, np
     if "://" in name:
         raise DistanceError(f"{source}: mesh {filename!r}: use a path relative to the URDF, not a URI")
     path = Path(name) if Path(name).is_absolute() else folder / name
+    check_regular_file(path, DistanceError)
     try:
         mesh: Any = trimesh.load(str(path), force="mesh")
     except Exception as exc:  # trimesh raises many kinds; all mean "unusable mesh"
@@ -129,6 +131,7 @@ class RobotBody:
     ) -> None:
         path = Path(urdf_path)
         source = str(path)
+        check_regular_file(path, DistanceError)  # a FIFO would hang the parser
         try:
             urdf = yourdfpy.URDF.load(source, load_meshes=False, build_scene_graph=False)
         except Exception as exc:  # yourdfpy raises many kinds; all mean "unusable URDF"

@@ -14,6 +14,7 @@ from typing import Any
 import numpy as np
 import yourdfpy
 
+from app.io.reading import check_regular_file
 from app.programs.format import ProgramError
 from app.verify.scene import Scene
 
@@ -78,6 +79,7 @@ class Replay:
     ) -> None:
         rob = data["robot"]
         self.spec = spec
+        check_regular_file(urdf_path, ProgramError)  # a FIFO would hang the parser
         try:
             self.urdf = yourdfpy.URDF.load(str(urdf_path), load_meshes=False, build_collision_scene_graph=False)
         except Exception as exc:  # yourdfpy raises many kinds; all mean "unusable URDF"

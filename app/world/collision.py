@@ -36,6 +36,7 @@ import numpy as np
 import yourdfpy
 
 from app.errors import SortCellError
+from app.io.reading import check_regular_file
 
 CLEARANCE_M = 0.010  # m: robots never come closer than this to each other
 PREFILTER_BLOCK = 2048  # samples whose shape-pair bounds are computed at a time (bounded memory)
@@ -105,6 +106,7 @@ def _mesh_geometry(filename: str, scale: Any, folder: Path, source: str) -> tupl
     if "://" in name:
         raise CollisionError(f"{source}: mesh {filename!r}: use a path relative to the URDF, not a URI")
     path = (folder / name) if not Path(name).is_absolute() else Path(name)
+    check_regular_file(path, CollisionError)
     try:
         mesh: Any = trimesh.load(str(path), force="mesh")
     except Exception as exc:  # trimesh raises many kinds; all mean "unusable mesh"
@@ -188,6 +190,7 @@ class Body:
     ) -> None:
         path = Path(urdf_path)
         source = str(path)
+        check_regular_file(path, CollisionError)  # a FIFO would hang the parser
         try:
             urdf = yourdfpy.URDF.load(str(path), load_meshes=False, build_scene_graph=False)
         except Exception as exc:  # yourdfpy raises many kinds; all mean "unusable URDF"

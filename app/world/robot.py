@@ -17,6 +17,7 @@ from xml.etree import ElementTree
 import numpy as np
 
 from app.errors import RobotError
+from app.io.reading import check_regular_file
 from app.io.strict_json import read_json, shown
 from app.paths import ROBOTS_DIR
 from app.world.closed_form import IK_SOLVERS, StructureMismatch, closed_form_solver
@@ -159,6 +160,7 @@ def load_robot(name: str, robots_dir: Path = ROBOTS_DIR, *, relative_to: Path | 
     if urdf_name.is_absolute() or ".." in urdf_name.parts:
         raise RobotError(f"{where}: urdf: must be a path inside the robot's folder, got {shown(str(urdf_name))}")
     urdf_path = directory / urdf_name
+    check_regular_file(urdf_path, RobotError)  # a FIFO would hang every parser below
     try:
         # Strictly first: yourdfpy logs a parse error and reads on in recovery mode, handing over a
         # partial model that placo then refuses with a traceback.

@@ -240,3 +240,25 @@ def test_a_fifo_as_a_user_robots_urdf_is_refused_in_one_line_by_the_planner_and_
         out = subprocess.run(cmd, capture_output=True, text=True, cwd=DATA_ROOT, timeout=FIFO_TIMEOUT_S)
         line = _refused_in_one_line(out.returncode, out.stderr)
         assert f"{folder / 'robot.urdf'}: is a FIFO (named pipe), not a regular file" in line, (argv, line)
+
+
+def test_a_run_folder_whose_manifest_name_is_taken_by_a_folder_is_refused_before_the_run(tmp_path):
+    """-o into a folder where cell.json is a folder: refused before the run, and no program is written
+    (it used to write every program, then fail on the manifest)."""
+    (tmp_path / "run" / "cell.json").mkdir(parents=True)
+    out = subprocess.run(
+        [sys.executable, "-m", "app", "line", "--scene", str(SCENES_DIR / "line-2.json"), "--duration", "5",
+         "-o", str(tmp_path / "run")], capture_output=True, text=True, cwd=DATA_ROOT, timeout=600,
+    )  # fmt: skip
+    line = _refused_in_one_line(out.returncode, out.stderr)
+    assert "cell.json in it is a folder, not a file it can replace" in line, line
+    assert out.stdout == "" and sorted(p.name for p in (tmp_path / "run").iterdir()) == ["cell.json"]
+
+
+def test_writing_a_folder_over_a_name_that_is_not_a_file_writes_nothing(tmp_path):
+    from app.io.files import OutputPathError, write_folder_atomic
+
+    (tmp_path / "cell.json").mkdir()
+    with pytest.raises(OutputPathError, match="cell.json in it is a folder"):
+        write_folder_atomic(tmp_path, {"r1.json": "{}", "cell.json": "{}"}, last="cell.json")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["cell.json"]

@@ -57,7 +57,10 @@ def cmd_line(args: argparse.Namespace) -> int:
         from app.io.files import check_output_folder, check_output_path
 
         if several:
-            check_output_folder(args.output, flag="-o")
+            from app.line.cell_folder import MANIFEST_FILE, program_file
+
+            names = [program_file(rid) for rid in scene.robot_ids] + [MANIFEST_FILE]
+            check_output_folder(args.output, flag="-o", names=names)
         else:
             check_output_path(args.output, flag="-o")
     check_outputs(**{"--json": args.json, "--plot": args.plot})

@@ -12,7 +12,7 @@ import os
 import stat
 import tempfile
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import IO, Any
 
@@ -100,12 +100,15 @@ def write_json_atomic(path: str | Path, data: Any) -> None:
     write_atomic(path, dump)
 
 
-def check_output_folder(path: str | Path, *, flag: str | None = None) -> None:
-    """Refuse, naming the path as the user gave it, an output folder that cannot be written."""
+def check_output_folder(path: str | Path, *, flag: str | None = None, names: Sequence[str] = ()) -> None:
+    """Refuse, naming the path as the user gave it, an output folder that cannot be written, or one in which
+    a file of `names` to be written is already something else (a folder, a FIFO): found before the work,
+    not after it with part of the folder written."""
     where = f"{flag} {path}" if flag else str(path)
     target = Path(path)
     if target.exists() and not target.is_dir():
         raise OutputPathError(f"{where}: is a file; a several-robot run writes a folder (one program per robot)")
+    _refuse_taken_names(target, names, where)
     parent = target.parent if str(target.parent) else Path(".")
     if not parent.is_dir():
         raise OutputPathError(f"{where}: folder {parent} does not exist")
@@ -121,6 +124,7 @@ def write_folder_atomic(path: str | Path, files: dict[str, str], *, last: str) -
     """
     target = Path(path)
     parent = target.parent if str(target.parent) else Path(".")
+    _refuse_taken_names(target, list(files), str(target))  # before any file is written
     if not target.exists():
         tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp", dir=parent))
         try:
@@ -136,6 +140,16 @@ def write_folder_atomic(path: str | Path, files: dict[str, str], *, last: str) -
         return
     for name in [n for n in files if n != last] + [last]:
         _write_text(target / name, files[name])
+
+
+def _refuse_taken_names(folder: Path, names: Sequence[str], where: str) -> None:
+    for name in names:
+        try:
+            mode = os.stat(folder / name).st_mode
+        except OSError:
+            continue  # not there yet (or no folder yet): it will be written
+        if not stat.S_ISREG(mode):
+            raise OutputPathError(f"{where}: {name} in it is {file_kind(mode)}, not a file it can replace")
 
 
 def _write_text(path: Path, text: str) -> None:

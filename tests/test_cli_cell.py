@@ -55,6 +55,7 @@ def test_the_same_program_listed_for_both_robots_fails_verify(run_dir, tmp_path)
     (tmp_path / "cell.json").write_text(json.dumps(manifest))
     res = sortcell("verify", str(tmp_path / "cell.json"))
     assert res.returncode == 1 and "Traceback" not in res.stderr
+    assert "cell: r1 and r2 list the same program file r1.json" in res.stdout + res.stderr
 
 
 @pytest.mark.slow

@@ -346,3 +346,13 @@ def test_a_repair_from_orders_that_are_not_a_plan_is_refused(seqs, says):
 
     with pytest.raises(PlannerError, match=re.escape(says)):
         repair_cell(cell(36, 10, (0.0, OVERLAP)), seqs)
+
+
+def test_the_cell_ga_depends_on_its_seed_and_only_on_it():
+    """Seeded random members and operators: over ten seeds the searches do not all go the same way, while
+    each seed gives the same plan twice."""
+    problems = cell(40, 12, (0.0, OVERLAP))
+    options = CellGAOptions(population=12, generations=6, patience=6, kicks=1)
+    runs = {s: plan_cell(problems, seed=s, options=options) for s in range(10)}
+    assert all(plan_cell(problems, seed=s, options=options).orders == runs[s].orders for s in (0, 7))
+    assert len({(p.orders, p.history) for p in runs.values()}) > 1

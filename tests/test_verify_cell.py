@@ -503,3 +503,12 @@ def test_a_cube_a_robot_carries_is_part_of_its_body(carried, expected):
     lines = check_cell_programs(scene, programs)
     assert len(lines) == len(expected[:1])
     assert all(text in lines[0] for text in expected)
+
+
+def test_a_manifest_asking_for_less_than_the_cells_clearance_is_refused_and_checked_at_10_mm(tmp_path):
+    programs = cell_programs()
+    manifest = manifest_of(programs)
+    manifest["clearance_m"] = 0.005
+    code, lines = verify_file(write_run(tmp_path, programs, manifest))
+    assert code == EXIT_INVALID
+    assert "cell: clearance_m is 5 mm, below the 10 mm robots keep" in "\n".join(lines), lines

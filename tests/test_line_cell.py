@@ -38,16 +38,26 @@ def test_no_cube_is_picked_by_two_robots_and_each_sorted_cube_names_its_robot(ru
     assert {c.robot for c in run.cubes if c.outcome == "sorted"} == {"r1", "r2"}  # both robots work
 
 
-def test_a_cube_is_claimed_before_its_descent_starts_and_after_the_camera_saw_it(run):
-    approach = SCARA["approach_time_s"]
+def test_a_cube_is_claimed_after_the_camera_saw_it_and_before_its_robot_moves_for_it(run):
+    """Against the robots' programs (compiled from the run): the first instruction that names a cube, and
+    the approach down onto it, start no earlier than the robot's claim of it, which follows its sighting."""
+    from app.line.engine import line_programs
+
     by_id = {c.id: c for c in run.cubes}
+    programs = line_programs(run)
     checked = 0
     for r in run.robots:
-        for cid, start in zip(r.order, r.starts, strict=True):
-            c = by_id[cid]
-            assert c.t_detect - 1e-9 <= start <= c.t_grip - approach + 1e-9
+        first: dict[str, float] = {}
+        approach: dict[str, float] = {}
+        for ins in programs[r.id].instructions:
+            if ins.cube is not None:
+                first.setdefault(ins.cube, ins.t)
+                if ins.type == "MoveL" and ins.phase == "approach":
+                    approach.setdefault(ins.cube, ins.t)
+        for cid, claimed in zip(r.order, r.starts, strict=True):
+            assert by_id[cid].t_detect - 1e-9 <= claimed <= first[cid] + 1e-9 <= approach[cid] + 1e-9, cid
             checked += 1
-    assert checked == len(run.order)
+    assert checked == len(run.order) > 10
 
 
 def test_each_robot_is_busy_with_one_pick_at_a_time(run):

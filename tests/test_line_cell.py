@@ -2,6 +2,7 @@
 
 import copy
 import json
+import math
 
 import numpy as np
 import pytest
@@ -388,3 +389,66 @@ def test_the_lines_own_collision_check_refuses_an_arm_turned_into_the_other_robo
     assert len(ours) == 1 and ours[0].startswith("collision: r1 and r2 come ")
     theirs = check_cell_programs(run.scene.data, {rid: p.to_dict() for rid, p in turned.items()})
     assert any(line.startswith("collision: r1 and r2 ") for line in theirs)
+
+
+def _arm_stretches(run, programs):
+    """Per robot, per committed pick: (start, end of the release dwell, lo, hi m along the belt) that every
+    link origin of the arm sweeps over in the pick, by yourdfpy's FK of the robot's program (not the
+    interlock's own sweep)."""
+    import yourdfpy
+
+    from app.world.robot import load_robot
+
+    conv = run.scene.data["conveyor"]
+    start, d = np.asarray(conv["start_xyz"], dtype=float), np.asarray(conv["direction"], dtype=float)
+    out = {}
+    for placement in run.scene.robots:
+        robot = load_robot(placement.model)
+        urdf = yourdfpy.URDF.load(str(robot.urdf_path), load_meshes=False, build_collision_scene_graph=False)
+        c, s = math.cos(placement.base_yaw), math.sin(placement.base_yaw)
+        R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        program, mine = programs[placement.id], run.robot_run(placement.id)
+        by_id = {x.id: x for x in run.cubes}
+        picks = []
+        for cid, t0 in zip(mine.order, mine.starts, strict=True):
+            t1 = by_id[cid].t_release + robot.release_dwell_s
+            along = []
+            for q in program.q[(program.t >= t0 - 1e-9) & (program.t <= t1 + 1e-9)]:
+                urdf.update_cfg(q)
+                for link in urdf.link_map:
+                    p = R @ urdf.get_transform(link, urdf.base_link)[:3, 3] + np.asarray(placement.base_xyz)
+                    along.append(float(np.dot(p - start, d)))
+            picks.append((t0, t1, min(along), max(along)))
+        out[placement.id] = picks
+    return out
+
+
+@pytest.mark.parametrize(
+    ("scene", "policy", "seed"),
+    slow_except(
+        [("line-2.json", "coordinated", 1), ("line-2.json", "independent", 4), ("line-2.json", "zones", 6),
+         ("line-3.json", "coordinated", 2), ("line-3.json", "independent", 3)],
+        [("line-2.json", "independent", 4)],  # one where an interlock that ignored the holds would clash
+        rows=True,
+    ),
+)  # fmt: skip
+def test_no_two_robots_arms_work_in_a_shared_zone_at_once_by_fk_of_every_link(scene, policy, seed):
+    """The interlock's promise checked from the programs: a pick whose arm (any link origin, by FK of the
+    trajectory, widened by the interlock's body margin) enters a zone holds it from leaving its bin to the
+    end of its release dwell, and no two robots' such picks overlap in time."""
+    from app.line.engine import line_programs
+
+    run = run_line(load_scene(SCENES_DIR / scene), policy=policy, seed=seed, duration_s=25)
+    assert run.zones
+    programs = line_programs(run)
+    index = {r.id: n for n, r in enumerate(run.scene.robots)}
+    holds = []
+    for rid, picks in _arm_stretches(run, programs).items():
+        for t0, t1, lo, hi in picks:
+            for z, zone in enumerate(run.zones):
+                if index[rid] in zone.robots and lo - BODY_MARGIN_M < zone.hi and hi + BODY_MARGIN_M > zone.lo:
+                    holds.append((z, rid, t0, t1))
+    assert holds, "some picks worked in a shared zone"
+    clashes = [(a, b) for a in holds for b in holds
+               if a[0] == b[0] and a[1] < b[1] and a[2] < b[3] - 1e-9 and b[2] < a[3] - 1e-9]  # fmt: skip
+    assert clashes == []

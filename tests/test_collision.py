@@ -189,3 +189,65 @@ def test_a_carried_cube_counts_only_while_it_is_carried(tmp_path):
     d, pair = min_distance(a, np.zeros((2, 1)), b, np.zeros((2, 1)), payload_a=payload)
     assert d == pytest.approx([0.3, 0.1], abs=1e-9)  # block to block 400 - 100 mm; then cube to block 350 - 250
     assert pair == ("carried cube p (100 mm)", "block:box0")
+
+
+@pytest.mark.parametrize(
+    ("model_a", "model_b", "base_b", "yaw_b"),
+    [
+        ("arm4", "scara4", (0.3, 0.0), 0.4),
+        ("gantry4", "scara4", (0.1, 0.1), 0.0),
+        ("gantry4", "arm4", (0.0, 0.1), 0.5),
+        ("arm4", "arm4", (0.25, 0.0), 3.0),
+    ],
+)
+def test_the_prefilter_gives_the_brute_force_distance_on_every_pair_of_built_in_bodies(
+    model_a, model_b, base_b, yaw_b
+):
+    """The scara4 pair above, again for every other built-in body: the palletiser's links and the gantry's
+    frame, over random joints within each robot's limits, placed so that some samples overlap."""
+    from app.world.robot import load_robot
+
+    rng = np.random.default_rng(11)
+    ra, rb = load_robot(model_a), load_robot(model_b)
+    a = Body(ra.urdf_path, base_xyz=[0.0, 0.0, 0.0], base_yaw=0.0, joint_names=ra.joint_names)
+    b = Body(rb.urdf_path, base_xyz=[*base_b, 0.0], base_yaw=yaw_b, joint_names=rb.joint_names)
+    q_a = rng.uniform(ra.q_lower, ra.q_upper, (60, 4))
+    q_b = rng.uniform(rb.q_lower, rb.q_upper, (60, 4))
+    brute = _brute_force(a, q_a, b, q_b)
+    assert brute.min() < 0 < brute.max()
+    d, _ = min_distance(a, q_a, b, q_b)
+    assert np.allclose(d, brute, atol=1e-9, rtol=0)
+    d_near, _ = min_distance(a, q_a, b, q_b, exact_below=0.05)
+    near = brute < 0.05
+    assert np.allclose(d_near[near], brute[near], atol=1e-9, rtol=0)
+    assert np.all(d_near[~near] >= 0.05) and np.all(d_near[~near] <= brute[~near] + 1e-12)
+
+
+@pytest.mark.parametrize(
+    ("model_a", "model_b", "base_b", "yaw_b"),
+    [("arm4", "scara4", (0.3, 0.0), 0.4), ("gantry4", "arm4", (0.0, 0.1), 0.5)],
+)
+def test_the_verifiers_distance_at_a_pose_is_the_brute_force_one_on_built_in_bodies(
+    model_a, model_b, base_b, yaw_b
+):
+    """The verifier's own pre-filtered distance (app.verify.distance), one pose at a time, against the brute
+    force of every shape pair here: found exactly where the brute force is under the threshold."""
+    from app.verify.distance import RobotBody, closest_approach
+    from app.world.robot import load_robot
+
+    rng = np.random.default_rng(12)
+    ra, rb = load_robot(model_a), load_robot(model_b)
+    a = Body(ra.urdf_path, base_xyz=[0.0, 0.0, 0.0], base_yaw=0.0, joint_names=ra.joint_names)
+    b = Body(rb.urdf_path, base_xyz=[*base_b, 0.0], base_yaw=yaw_b, joint_names=rb.joint_names)
+    va = RobotBody(ra.urdf_path, base_xyz=[0.0, 0.0, 0.0], base_yaw=0.0, joint_names=ra.joint_names, name="a")
+    vb = RobotBody(rb.urdf_path, base_xyz=[*base_b, 0.0], base_yaw=yaw_b, joint_names=rb.joint_names, name="b")
+    q_a = rng.uniform(ra.q_lower, ra.q_upper, (40, 4))
+    q_b = rng.uniform(rb.q_lower, rb.q_upper, (40, 4))
+    brute = _brute_force(a, q_a, b, q_b)
+    assert (brute < 0.05).any() and (brute >= 0.05).any()
+    for m in range(len(q_a)):
+        found = closest_approach(va, q_a[m : m + 1], vb, q_b[m : m + 1], below=0.05)
+        if brute[m] < 0.05:
+            assert found is not None and found.distance == pytest.approx(brute[m], abs=1e-9), m
+        else:
+            assert found is None, m

@@ -20,6 +20,7 @@ from app.experiments.sweep import SweepOptions, SweepSpec, check_rows, run_sweep
 from app.line.engine import run_line
 from app.line.report import line_report
 from app.paths import DATA_ROOT, ROBOTS_DIR, SCENES_DIR
+from app.planning.problem import ProblemSettings
 from app.world.scene_file import scene_from_dict
 from tests.support.schemas import validation_errors
 
@@ -498,3 +499,26 @@ def test_sigterm_to_a_pool_sweep_ends_it_like_ctrl_c_with_no_worker_left(tmp_pat
         for p, s in workers.items():  # without the fix the orphans would block forever: end them here
             if _alive(p, s):
                 os.kill(p, signal.SIGKILL)
+
+
+def test_a_motion_axis_gives_each_row_the_cube_log_of_its_own_profile_counted_by_hand():
+    """motion is a grid axis (a run_line argument, not a scene field): each row's counts, values and rates
+    are recomputed here from the cube log of a run made by hand with that profile, not from the report,
+    and the two profiles' rows differ (the axis takes effect)."""
+    data = {**SPEC, "count": 8, "seeds": [3], "grid": {"planner": ["greedy"], "motion": ["trapezoid", "jerk"]}}
+    data["scene"] = "scenes/line-scara.json"
+    rows = run_sweep(_spec(data), SweepOptions(engine="local", workers=1)).results["rows"]
+    assert [r["params"]["motion"] for r in rows] == ["trapezoid", "jerk"]
+    scene = scene_from_dict(json.loads((SCENES_DIR / "line-scara.json").read_text()), source="line-scara.json")
+    for row in rows:
+        run = run_line(
+            scene, planner="greedy", seed=3, count=8, settings=ProblemSettings(motion=row["params"]["motion"])
+        )
+        done = [c for c in run.cubes if c.outcome == "sorted"]
+        span = max([c.t_outcome for c in run.cubes] + [f for r in run.robots for f in r.finishes])
+        k = row["kpi"]
+        assert (k["fed"], k["sorted"]) == (len(run.cubes), len(done))
+        assert k["value"] == pytest.approx(sum(c.value for c in done))
+        assert k["picks_per_min"] == pytest.approx(60 * len(done) / span)
+        assert k["busy_s"] == pytest.approx(sum(c.t_busy_s for c in done))
+    assert rows[0]["kpi"]["busy_s"] != rows[1]["kpi"]["busy_s"]  # each row ran its own profile

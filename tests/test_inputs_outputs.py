@@ -6,9 +6,11 @@ from __future__ import annotations
 import json
 import os
 import shutil
+import signal
 import stat
 import subprocess
 import sys
+import time
 
 import pytest
 
@@ -262,3 +264,32 @@ def test_writing_a_folder_over_a_name_that_is_not_a_file_writes_nothing(tmp_path
     with pytest.raises(OutputPathError, match="cell.json in it is a folder"):
         write_folder_atomic(tmp_path, {"r1.json": "{}", "cell.json": "{}"}, last="cell.json")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["cell.json"]
+
+
+def _sigterm_handled(pid: int) -> bool:
+    with open(f"/proc/{pid}/status") as f:
+        caught = int(next(line for line in f if line.startswith("SigCgt")).split()[1], 16)
+    return bool(caught & (1 << (signal.SIGTERM - 1)))
+
+
+@pytest.mark.parametrize("after_s", [0.0, 5.0])
+def test_sigterm_stops_any_command_as_ctrl_c_does_and_leaves_no_file(tmp_path, after_s):
+    """A long `sortcell line` sent SIGTERM (timeout, CI runners, systemd): it ends with 143 (128 + 15), no
+    traceback and no report written. A SIGTERM that comes while a module is still being imported ends it
+    at once as SIGTERM's default does (-15), since libraries' import guards would swallow an interrupt."""
+    out = tmp_path / "r.json"
+    p = subprocess.Popen(
+        [sys.executable, "-m", "app", "line", "--scene", str(SCENES_DIR / "line.json"), "--duration", "20000",
+         "--json", str(out)], cwd=DATA_ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    try:
+        t0 = time.monotonic()
+        while not _sigterm_handled(p.pid) and time.monotonic() - t0 < FIFO_TIMEOUT_S:
+            time.sleep(0.02)
+        time.sleep(after_s)
+        p.send_signal(signal.SIGTERM)
+        _, err = p.communicate(timeout=FIFO_TIMEOUT_S)
+    finally:
+        p.kill()
+    assert p.returncode in ((-signal.SIGTERM, 128 + signal.SIGTERM) if after_s == 0 else (128 + signal.SIGTERM,))
+    assert "Traceback" not in err and list(tmp_path.iterdir()) == []

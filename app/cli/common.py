@@ -13,6 +13,7 @@ import threading
 from collections.abc import Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass
+from types import FrameType
 from typing import TYPE_CHECKING
 
 from app.errors import SortCellError
@@ -137,6 +138,15 @@ class Terminated(KeyboardInterrupt):
     """SIGTERM, raised where the command is, as Ctrl-C raises KeyboardInterrupt."""
 
 
+def _importing(frame: FrameType | None) -> bool:
+    """Whether the interrupted code runs inside an import (importlib's frames on its stack)."""
+    while frame is not None:
+        if frame.f_code.co_filename.startswith("<frozen importlib"):
+            return True
+        frame = frame.f_back
+    return False
+
+
 @contextmanager
 def sigterm_as_ctrl_c() -> Iterator[Interrupt]:
     """While the block runs, SIGTERM (timeout, CI runners, systemd) interrupts it as Ctrl-C does.
@@ -153,8 +163,11 @@ def sigterm_as_ctrl_c() -> Iterator[Interrupt]:
         return
     owner = os.getpid()
 
-    def on_sigterm(signum: int, _frame: object) -> None:
-        if os.getpid() != owner:  # a forked worker: die as SIGTERM asks, not as the parent would
+    def on_sigterm(signum: int, frame: FrameType | None) -> None:
+        # A forked worker dies as SIGTERM asks, not as the parent would; so does a process caught importing a
+        # module, where libraries' import guards (trimesh's `except BaseException`) would swallow the
+        # interrupt and leave modules half made. Its files are written whole or not at all either way.
+        if os.getpid() != owner or _importing(frame):
             signal.signal(signum, signal.SIG_DFL)
             os.kill(os.getpid(), signum)
             return

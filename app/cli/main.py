@@ -126,16 +126,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     asked = command_asked(argv)
     args = build_parser(() if asked is None else (asked,)).parse_args(argv)
+    from app.cli.common import Interrupt, sigterm_as_ctrl_c
+
+    stop = Interrupt()
     try:
-        return int(args.func(args))
+        with sigterm_as_ctrl_c() as stop:  # timeout, CI runners and systemd stop with SIGTERM: as Ctrl-C
+            return int(args.func(args))
     except SortCellError as exc:
         print(f"sortcell: error: {exc.worded(FLAG_OF)}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except (FileNotFoundError, PermissionError, IsADirectoryError) as exc:
         print(f"sortcell: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except KeyboardInterrupt:
-        return 130
+    except KeyboardInterrupt:  # files are written whole or not at all: nothing is left half-written
+        return stop.exit_code
     except BrokenPipeError:  # the reader went away (`sortcell verify p.json | head`): not our error
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # no second error at exit's flush
         return 141  # 128 + SIGPIPE, as a shell reports a command its pipe closed on

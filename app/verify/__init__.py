@@ -20,7 +20,6 @@ if TYPE_CHECKING:
     from app.verify.files import EXIT_INVALID as EXIT_INVALID
     from app.verify.files import EXIT_MALFORMED as EXIT_MALFORMED
     from app.verify.files import EXIT_VALID as EXIT_VALID
-    from app.verify.files import UsageError as UsageError
     from app.verify.files import verify_cell_file as verify_cell_file
     from app.verify.files import verify_file as verify_file
     from app.verify.program import verify_program as verify_program
@@ -38,7 +37,6 @@ _HOME = {
     "EXIT_INVALID": "files",
     "EXIT_MALFORMED": "files",
     "EXIT_VALID": "files",
-    "UsageError": "files",
     "verify_cell_file": "files",
     "verify_file": "files",
     "verify_program": "program",

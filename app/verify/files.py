@@ -44,10 +44,6 @@ def verify_cell_file(
     return (EXIT_INVALID if lines else EXIT_VALID), lines
 
 
-class UsageError(SortCellError):
-    """The verifier was asked something it does not do (raised, not returned: the caller's words name it)."""
-
-
 def verify_file(path: str | Path, *, scene: str | Path | None = None) -> tuple[int, list[str]]:
     """Verify a program file, against the real scene file `scene` if given; (exit code, lines) for the CLI.
 

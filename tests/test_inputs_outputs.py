@@ -293,3 +293,25 @@ def test_sigterm_stops_any_command_as_ctrl_c_does_and_leaves_no_file(tmp_path, a
         p.kill()
     assert p.returncode in ((-signal.SIGTERM, 128 + signal.SIGTERM) if after_s == 0 else (128 + signal.SIGTERM,))
     assert "Traceback" not in err and list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(
+    ("make", "extra", "says"),
+    [
+        (lambda tmp: (tmp / "run").symlink_to(tmp / "nowhere"), [], "-o {run}: is a link to nothing"),
+        (lambda tmp: (tmp / "run").mkdir(), ["--json", "{run}/cell.json"],
+         "-o (cell.json) {run}/cell.json: is the same file as --json {run}/cell.json (another output)"),
+    ],
+)  # fmt: skip
+def test_a_run_folder_that_cannot_take_the_runs_files_is_refused_before_the_run(tmp_path, make, extra, says):
+    """-o as a dangling link (it gave a traceback after the run), and --json on a file the folder gets
+    (the manifest silently replaced the report): one line, before the run, nothing written."""
+    make(tmp_path)
+    run = str(tmp_path / "run")
+    argv = ["line", "--scene", str(SCENES_DIR / "line-2.json"), "--count", "3", "-o", run]
+    argv += [a.format(run=run) for a in extra]
+    out = subprocess.run([sys.executable, "-m", "app", *argv], capture_output=True, text=True, cwd=DATA_ROOT,
+                         timeout=FIFO_TIMEOUT_S)  # fmt: skip
+    line = _refused_in_one_line(out.returncode, out.stderr)
+    assert says.format(run=run) in line, line
+    assert out.stdout == "" and (not (tmp_path / "run").is_dir() or list((tmp_path / "run").iterdir()) == [])

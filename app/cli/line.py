@@ -61,6 +61,9 @@ def cmd_line(args: argparse.Namespace) -> int:
 
             names = [program_file(rid) for rid in scene.robot_ids] + [MANIFEST_FILE]
             check_output_folder(args.output, flag="-o", names=names)
+            # the folder's files are outputs too: --json or --plot on one of them would be overwritten
+            files = {f"-o ({n})": str(Path(args.output) / n) for n in names}
+            check_distinct({"--scene": args.scene}, {"--json": args.json, "--plot": args.plot, **files})
         else:
             check_output_path(args.output, flag="-o")
     check_outputs(**{"--json": args.json, "--plot": args.plot})

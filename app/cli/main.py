@@ -135,7 +135,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SortCellError as exc:
         print(f"sortcell: error: {exc.worded(FLAG_OF)}", file=sys.stderr)
         return EXIT_BAD_INPUT
-    except (FileNotFoundError, PermissionError, IsADirectoryError) as exc:
+    except (FileNotFoundError, PermissionError, IsADirectoryError, NotADirectoryError) as exc:
         print(f"sortcell: error: {exc}", file=sys.stderr)
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:  # files are written whole or not at all: nothing is left half-written

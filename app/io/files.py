@@ -106,6 +106,8 @@ def check_output_folder(path: str | Path, *, flag: str | None = None, names: Seq
     not after it with part of the folder written."""
     where = f"{flag} {path}" if flag else str(path)
     target = Path(path)
+    if target.is_symlink() and not target.exists():
+        raise OutputPathError(f"{where}: is a link to nothing; give a folder")
     if target.exists() and not target.is_dir():
         raise OutputPathError(f"{where}: is a file; a several-robot run writes a folder (one program per robot)")
     _refuse_taken_names(target, names, where)
@@ -125,6 +127,8 @@ def write_folder_atomic(path: str | Path, files: dict[str, str], *, last: str) -
     target = Path(path)
     parent = target.parent if str(target.parent) else Path(".")
     _refuse_taken_names(target, list(files), str(target))  # before any file is written
+    if target.is_symlink() and not target.exists():
+        raise OutputPathError(f"{target}: is a link to nothing; give a folder")
     if not target.exists():
         tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.", suffix=".tmp", dir=parent))
         try:

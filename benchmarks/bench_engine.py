@@ -35,6 +35,8 @@ import time
 from pathlib import Path
 from typing import Any
 
+from app.io.tables import columns
+
 HERE = Path(__file__).resolve().parents[1]
 LINES = {  # case -> (scene, goal sim/wall)
     "line-2": ("line-2", 50.0),
@@ -167,14 +169,6 @@ def _command(tree: Path, argv: list[str]) -> float:
     return time.perf_counter() - t0
 
 
-def _table(head: list[str], rows: list[list[str]]) -> None:
-    widths = [max(len(r[i]) for r in [head, *rows]) for i in range(len(head))]
-    for r in [head, ["-" * w for w in widths], *rows]:
-        print(
-            "  ".join(c.ljust(w) if i == 0 else c.rjust(w) for i, (c, w) in enumerate(zip(r, widths, strict=True)))
-        )
-
-
 def compare(against: str, repeat: int, duration: float) -> dict[str, Any]:
     """Every target, this checkout and `against` side by side; medians of `repeat`."""
     other = Path(tempfile.mkdtemp(prefix="sortcell-against-"))
@@ -224,8 +218,9 @@ def compare(against: str, repeat: int, duration: float) -> dict[str, Any]:
                      "n/a" if ac is None else f"{ac:.1f}x", f"{goal:g}x: {'met' if a >= goal else 'NOT met'}",
                      f"{bv:g} / {av:g}", f"{bb:.2f} / {ab:.2f}"])  # fmt: skip
         out.setdefault("lines", {})[case] = {"against": r[1], "this": r[0], "goal": goal}
-    _table(["line", f"{against} engine", "this engine", "speed-up", f"{against} command", "this command",
-            "goal (engine)", "value", "scene build s"], rows)  # fmt: skip
+    head = ["line", f"{against} engine", "this engine", "speed-up", f"{against} command", "this command",
+            "goal (engine)", "value", "scene build s"]  # fmt: skip
+    print("\n".join(columns(head, rows, "l" + "r" * (len(head) - 1))))
     rb, ra = med(commands[against]["robots"]), med(commands["this"]["robots"])
     print(f"sortcell robots: {rb:.2f} s -> {ra:.2f} s (goal 3 s: {'met' if ra <= 3.0 else 'NOT met'})")
     for planner in ("greedy", "ga"):

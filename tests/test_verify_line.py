@@ -180,6 +180,16 @@ def test_a_line_program_whose_seed_was_changed_no_longer_matches_the_stream(one_
     assert code == EXIT_INVALID and lines[0].startswith("scene: cubes[f1].") and "of seed 6 " in lines[0], lines
 
 
+def _against_edited_line(one_robot_run, tmp_path, edit):
+    """The one-robot run's program verified against scenes/line.json edited by `edit`: (its path, the result)."""
+    _, program = one_robot_run
+    scene = _scene_data(LINE)
+    edit(scene)
+    line = tmp_path / "line.json"
+    line.write_text(json.dumps(scene))
+    return line, verify_file(_write(tmp_path / "p.json", program), scene=line)
+
+
 @pytest.mark.parametrize(
     "edit, expected",
     [
@@ -199,12 +209,7 @@ def test_a_line_program_whose_seed_was_changed_no_longer_matches_the_stream(one_
     ],
 )
 def test_a_line_scene_that_differs_from_the_runs_is_named_in_one_line(one_robot_run, tmp_path, edit, expected):
-    _, program = one_robot_run
-    scene = _scene_data(LINE)
-    edit(scene)
-    line = tmp_path / "line.json"
-    line.write_text(json.dumps(scene))
-    code, lines = verify_file(_write(tmp_path / "p.json", program), scene=line)
+    line, (code, lines) = _against_edited_line(one_robot_run, tmp_path, edit)
     assert code == EXIT_INVALID and len(lines) == 1 and lines[0].startswith(expected.format(line=line)), lines
 
 
@@ -221,12 +226,7 @@ def test_a_line_scene_that_differs_from_the_runs_is_named_in_one_line(one_robot_
     ],
 )
 def test_a_broken_line_scene_is_exit_2_in_one_line_naming_it(one_robot_run, tmp_path, edit, needle):
-    _, program = one_robot_run
-    scene = _scene_data(LINE)
-    edit(scene)
-    line = tmp_path / "line.json"
-    line.write_text(json.dumps(scene))
-    code, lines = verify_file(_write(tmp_path / "p.json", program), scene=line)
+    line, (code, lines) = _against_edited_line(one_robot_run, tmp_path, edit)
     assert code == EXIT_MALFORMED and len(lines) == 1 and lines[0].startswith(f"{line}: ") and needle in lines[0]
 
 

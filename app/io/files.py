@@ -79,15 +79,21 @@ def write_atomic(path: str | Path, write: Callable[[IO], None], *, binary: bool 
         raise
 
 
-def _refuse_special(path: Path, where: str) -> None:
-    """Refuse an output that exists and is not a regular file (a FIFO, /dev/null): the rename into place
-    would replace the FIFO or the device node itself, not write into it."""
+def _special_kind(path: Path) -> str | None:
+    """What `path` is when it exists and is not a regular file ("a FIFO (named pipe)", "a folder"), else None:
+    a rename into place would replace that node itself, not write into it."""
     try:
         mode = os.stat(path).st_mode
     except (OSError, ValueError):  # not there yet (the usual case), or not a usable path: left to the write
-        return
-    if not stat.S_ISREG(mode):
-        raise OutputPathError(f"{where}: is {file_kind(mode)}, not a regular file; give a file name")
+        return None
+    return None if stat.S_ISREG(mode) else file_kind(mode)
+
+
+def _refuse_special(path: Path, where: str) -> None:
+    """Refuse an output that exists and is not a regular file (a FIFO, /dev/null)."""
+    kind = _special_kind(path)
+    if kind is not None:
+        raise OutputPathError(f"{where}: is {kind}, not a regular file; give a file name")
 
 
 def write_json_atomic(path: str | Path, data: Any) -> None:
@@ -148,12 +154,9 @@ def write_folder_atomic(path: str | Path, files: dict[str, str], *, last: str) -
 
 def _refuse_taken_names(folder: Path, names: Sequence[str], where: str) -> None:
     for name in names:
-        try:
-            mode = os.stat(folder / name).st_mode
-        except OSError:
-            continue  # not there yet (or no folder yet): it will be written
-        if not stat.S_ISREG(mode):
-            raise OutputPathError(f"{where}: {name} in it is {file_kind(mode)}, not a file it can replace")
+        kind = _special_kind(folder / name)
+        if kind is not None:
+            raise OutputPathError(f"{where}: {name} in it is {kind}, not a file it can replace")
 
 
 def _write_text(path: Path, text: str) -> None:

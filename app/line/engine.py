@@ -600,9 +600,12 @@ def _check_bodies(scene: Scene, reached: list[tuple[Problem, np.ndarray]]) -> No
                     f"{scene.robots[a].id}'s at rest (both at home)"
                 )
     frames = [_frame_spheres(body) for body in bodies]
-    for a, (body, (pr, poses)) in enumerate(zip(bodies, reached, strict=True)):
+    near_arm = []  # per robot, the box within NEAR_M of every link origin its probe picks take
+    for pr, poses in reached:
         points = pr.kin.arm_points(poses).reshape(-1, 3)
-        lo, hi = points.min(axis=0) - NEAR_M, points.max(axis=0) + NEAR_M
+        near_arm.append((points.min(axis=0) - NEAR_M, points.max(axis=0) + NEAR_M))
+    for a, (body, (_, poses)) in enumerate(zip(bodies, reached, strict=True)):
+        lo, hi = near_arm[a]
         for b, frame_of in enumerate(bodies):
             centres, radii = frames[b]
             near = (centres + radii[:, None] >= lo).all(axis=1) & (centres - radii[:, None] <= hi).all(axis=1)
@@ -615,9 +618,8 @@ def _check_bodies(scene: Scene, reached: list[tuple[Problem, np.ndarray]]) -> No
                     f"({part_a}) passes through robot {scene.robots[b].id}'s frame ({part_b}) on its way to "
                     f"the belt ({-float(d.min()) * 1e3:.0f} mm deep)"
                 )
-    for a, (body, (pr, poses)) in enumerate(zip(bodies, reached, strict=True)):
-        points = pr.kin.arm_points(poses).reshape(-1, 3)
-        lo, hi = points.min(axis=0) - NEAR_M, points.max(axis=0) + NEAR_M
+    for a, (body, (_, poses)) in enumerate(zip(bodies, reached, strict=True)):
+        lo, hi = near_arm[a]
         for b, other in enumerate(scene.robots):
             if b == a:
                 continue

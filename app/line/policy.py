@@ -159,8 +159,9 @@ class Coordinated(Policy):
         s = self._standing
         if s is not None and not all(r.n in s.views for r in working):
             s = None  # a robot at work the plan does not know (robots only ever leave the work): plan afresh
-        if s is not None and not turn.set_aside and self._as_foreseen(s, turn, working, known, together):
-            return self._hand_out(s, turn, known, planned=False)
+        done = {n: s.done(n, known) for n in s.ids} if s is not None else {}  # each robot's picks behind it
+        if s is not None and not turn.set_aside and self._as_foreseen(s, turn, working, done, together):
+            return self._hand_out(s, turn, done[turn.robot.n], planned=False)
         views = [
             r.problem.view(together, start=Start(source=r.source, t_free=max(turn.t, r.t_free))) for r in working
         ]
@@ -168,7 +169,7 @@ class Coordinated(Policy):
             plan = plan_together(views, turn.seed)
         else:
             at = {c: i for i, c in enumerate(together)}
-            left = [[at[c] for c in s.ids[r.n][s.done(r.n, known) :] if c in at] for r in working]
+            left = [[at[c] for c in s.ids[r.n][done[r.n] :] if c in at] for r in working]
             plan = repair_together(views, left)
         ids, picks, states = {}, {}, {}
         for r, view, decoded in zip(working, views, plan.decoded, strict=True):
@@ -184,18 +185,18 @@ class Coordinated(Policy):
             picks=picks,
             states=states,
         )
-        return self._hand_out(self._standing, turn, known, planned=True)
+        return self._hand_out(self._standing, turn, 0, planned=True)
 
     @staticmethod
     def _as_foreseen(
-        s: _Standing, turn: Turn, working: Sequence[RobotState], known: Set[str], together: Sequence[str]
+        s: _Standing, turn: Turn, working: Sequence[RobotState], done: dict[int, int], together: Sequence[str]
     ) -> bool:
         """Whether the line is as plan `s` foresaw: no cube new to it, every cube it still picks there to plan
         on, and every working robot where and when the plan has it (one with nothing more to do may have
         waited since)."""
-        behind = {c for n, ids in s.ids.items() for c in ids[: s.done(n, known)]}
+        behind = {c for n, ids in s.ids.items() for c in ids[: done[n]]}
         for r in working:
-            j = s.done(r.n, known)
+            j = done[r.n]
             source, t_free = s.states[r.n][j]
             now = turn.t if r is turn.robot else r.t_free
             waited = j == len(s.ids[r.n]) and now > t_free
@@ -204,16 +205,16 @@ class Coordinated(Policy):
         # Cubes lost since were not in the plan and change nothing; a cube new to it does. A robot done
         # since must have been done with its part of the plan.
         at_work = {r.n for r in working}
-        if any(s.done(n, known) < len(ids) for n, ids in s.ids.items() if n not in at_work):
+        if any(done[n] < len(ids) for n, ids in s.ids.items() if n not in at_work):
             return False
         ahead = {c for ids in s.ids.values() for c in ids} - behind
         return ahead <= set(together) <= s.cubes - behind
 
     @staticmethod
-    def _hand_out(s: _Standing, turn: Turn, known: Set[str], *, planned: bool) -> Decision:
-        """The free robot's next pick of plan `s` (None: the plan has nothing more for it), on a view that
+    def _hand_out(s: _Standing, turn: Turn, j: int, *, planned: bool) -> Decision:
+        """The free robot's pick `j` of plan `s` (None: the plan has nothing more for it), on a view that
         starts where and when the robot is: a pick a held zone delays is decoded again from that start."""
-        n, j = turn.robot.n, s.done(turn.robot.n, known)
+        n = turn.robot.n
         view, here = s.views[n], Start(source=turn.robot.source, t_free=turn.t)
         if view.start != here:
             view = view.restarted(here)

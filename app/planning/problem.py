@@ -281,11 +281,14 @@ class Problem:
     def restarted(self, start: Start) -> Problem:
         """This view from another start state: the same cubes in the same order (so the same cube indices),
         even those its parent no longer holds; only the start differs."""
-        if not (0 <= start.source < len(self.q_sources)) or not math.isfinite(start.t_free) or start.t_free < 0:
-            raise ValueError(f"start state out of range: {start}")
+        self._check_start(start)
         out = copy.copy(self)
         out.start = start
         return out
+
+    def _check_start(self, start: Start) -> None:
+        if not (0 <= start.source < len(self.q_sources)) or not math.isfinite(start.t_free) or start.t_free < 0:
+            raise ValueError(f"start state out of range: {start}")
 
     def _cube_rows(self, cube: Cube) -> _Rows:
         conv, dt, v = self.scene.conveyor, self.dt, self.speed
@@ -395,8 +398,7 @@ class Problem:
         rows = [self._rows[c] for c in cube_ids]
         if len(set(cube_ids)) != len(cube_ids):
             raise ValueError("a view holds each cube once")
-        if not (0 <= start.source < len(self.q_sources)) or not math.isfinite(start.t_free) or start.t_free < 0:
-            raise ValueError(f"start state out of range: {start}")
+        self._check_start(start)
         self._sel = rows
         self.start = start
         self.cubes: tuple[Cube, ...] = tuple(r.cube for r in rows)

@@ -2,7 +2,8 @@
 
 Runs in the session's worker thread (the problems' IK solvers are not thread-safe); the playback loop
 only reads the arrays built here. A line is always run through `app.line.engine.run_line`, the engine the
-command line uses, so what the page shows is what `sortcell line` reports for the same settings.
+command line uses, so what the page shows is what `sortcell line` reports for the same settings. Pressing
+Run line again makes only the runs whose settings changed (`run_key`, `compared_key`); the rest is kept.
 """
 
 from __future__ import annotations
@@ -165,6 +166,11 @@ def layout_key(settings: LineSettings) -> tuple[Any, ...]:
     return (s.scene, s.models, s.speed, s.rate_per_s, s.mix, s.camera_at_m)
 
 
+def cell_key(settings: LineSettings) -> tuple[Any, ...]:
+    """What of the settings makes the line's cell: its layout, and the motion its layout check probes with."""
+    return (*layout_key(settings), settings.motion)
+
+
 def _robots_of(scene: Scene) -> list[tuple[Any, ...]]:
     """The robots and bins of a scene, to the micrometre, as a comparison of layouts sees them."""
 
@@ -213,6 +219,23 @@ def cli_command(settings: LineSettings, scene_file: str) -> str:
 
 
 # ------------------------------------------------------------------------------------------- a run
+# Pressing Run line again keeps what is the same. Beside the laid-out line (the cell's scene: the same object
+# while the layout stands), a run depends only on the settings of `run_key`, and the compared run also on the
+# comparison chosen; the hindsight bound is worked out on a run, so asking for it makes no run again.
+FEED_SHARE = 0.85  # of a run's share of the progress bar: the feed; the rest is the drain
+
+
+def run_key(settings: LineSettings) -> tuple[Any, ...]:
+    """What of the settings a run on the laid-out line depends on (the comparison's: `compared_key`)."""
+    s = settings
+    return (s.duration_s, s.seed, s.policy, s.planner, s.motion)
+
+
+def compared_key(settings: LineSettings) -> tuple[Any, ...]:
+    """What of the settings the compared run depends on: the comparison chosen and how both runs are run."""
+    return (settings.compare, *run_key(settings))
+
+
 @dataclass(frozen=True, kw_only=True)
 class LineRunView:
     """One run as the page shows it: the run, its report and KPI curves."""
@@ -234,29 +257,47 @@ class LineOutcome:
     programs: dict[str, Program]
     zip_bytes: bytes
     wall_s: float
+    main_kept: bool = False  # the main run (and its programs, zip, playback) kept from the outcome before
+    other_kept: bool = False  # the compared run kept from the outcome before
 
     def download_name(self, kind: str) -> str:
         """A download's file name: the line's stem and what it is (`report.json`, `kpi-series.csv`, ...)."""
         return f"{file_stem(self.cell.settings)}_{kind}"
 
 
-def _label(run: LineRun) -> str:
-    ids = "+".join(r.id for r in run.robots)
-    return f"{run.policy} ({ids})" if len(run.robots) > 1 else f"{run.planner} ({ids})"
+def _run_label(policy: str | None, planner: str, robot_ids: Sequence[str]) -> str:
+    """A run's name on the page: its policy and robots; one robot has no policy, so its planner instead."""
+    ids = "+".join(robot_ids)
+    return f"{policy} ({ids})" if len(robot_ids) > 1 else f"{planner} ({ids})"
 
 
 def _one_run(
-    scene: Scene, settings: LineSettings, policy: str | None, status: StatusCallback, share: tuple[float, float]
+    scene: Scene,
+    settings: LineSettings,
+    policy: str | None,
+    status: StatusCallback,
+    *,
+    step: str,
+    share: tuple[float, float],
 ) -> LineRun:
+    """One engine run, said as `step`: before it starts (its tables take a moment), the simulated time while
+    the feed runs, then the cubes left while the line drains; the bar moves on within `share` only."""
     lo, hi = share
     duration = settings.duration_s
+    done = [lo]  # the bar never moves back, whatever the engine's measures do
 
     def progress(decided: int, seen: int, t: float) -> None:
-        status(
-            f"running the line: {t:.0f} s of {duration:g} s simulated, {decided} of {seen} cubes decided",
-            lo + (hi - lo) * min(t / duration, 1.0),
-        )
+        if t < duration:
+            text = f"{step}: {int(t)} s of {duration:g} s simulated, {decided} of {seen} cubes decided"
+            part = FEED_SHARE * t / duration
+        else:  # the feed has stopped: what is left is the cubes still on their way
+            left = max(seen - decided, 0)  # a blind camera's cubes are decided (lost) without being seen
+            text = f"{step}, draining: {left} of {seen} cubes left"
+            part = FEED_SHARE + (1.0 - FEED_SHARE) * (1.0 - left / seen if seen else 1.0)
+        done[0] = max(done[0], lo + (hi - lo) * part)
+        status(text, done[0])
 
+    status(f"{step}: laying out the problem tables", lo)
     return run_line(
         scene,
         planner=settings.planner,
@@ -269,7 +310,7 @@ def _one_run(
 
 
 def _view(run: LineRun, scene_label: str, hindsight: bool) -> LineRunView:
-    label = _label(run)
+    label = _run_label(run.policy, run.planner, [r.id for r in run.robots])
     report = line_report(run, scene=scene_label, hindsight=line_hindsight(run) if hindsight else None)
     return LineRunView(label=label, run=run, report=report, curves=kpi_curves(report, label))
 
@@ -300,32 +341,91 @@ def comparison_scene(cell: LineCell, compare: str, files: Mapping[str, Path]) ->
     return cell.scene, what
 
 
-def run_line_outcome(cell: LineCell, status: StatusCallback, files: Mapping[str, Path]) -> LineOutcome:
+def run_line_outcome(
+    cell: LineCell, status: StatusCallback, files: Mapping[str, Path], *, previous: LineOutcome | None = None
+) -> LineOutcome:
     """Run the line (and its comparison), then build the playback, programs and downloads. `status` is
-    called often all along (a Cancel raises from it); `files` are the line scenes a layout may name."""
+    called often all along (a Cancel raises from it); `files` are the line scenes a layout may name.
+
+    `previous`, the outcome before it, lends what is the same on the same cell: a run whose key is unchanged
+    is kept (its report made again if the hindsight bound is newly asked or dropped), and with the main run its
+    programs, zip and playback; so choosing a comparison adds the second run without making the first again."""
     wall0 = time.perf_counter()
     settings = cell.settings
+    kept = previous if previous is not None and previous.cell.scene is cell.scene else None
+    kept_main = kept.main if kept is not None and run_key(kept.cell.settings) == run_key(settings) else None
+    kept_other = (
+        kept.other if kept is not None and compared_key(kept.cell.settings) == compared_key(settings) else None
+    )
+    hindsight_changed = kept is not None and kept.cell.settings.hindsight != settings.hindsight
     two = settings.compare != NO_COMPARISON
-    main_share = (0.0, 0.45 if two else 0.75)
-    if two:  # another layout the engine refuses on this belt is refused before either run
-        scene, policy = comparison_scene(cell, settings.compare, files)
+    compared: tuple[Scene, str | None] | None = None
+    if two and kept_other is None:  # another layout the engine refuses on this belt is refused before either run
+        compared = comparison_scene(cell, settings.compare, files)
         if settings.compare.startswith("layout: "):
             try:
-                check_layout(scene, ProblemSettings(motion=settings.motion))
+                check_layout(compared[0], ProblemSettings(motion=settings.motion))
             except SceneError as exc:
                 raise SceneError(compared_message(settings.compare, str(exc))) from None
-    try:
-        run = _one_run(cell.scene, settings, settings.policy, status, main_share)
-    except SceneError as exc:  # what the engine refuses of the line itself, named by the page's boxes
-        raise SceneError(page_message(str(exc), settings, list(cell.scene.materials))) from None
-    main = _view(run, settings.scene, settings.hindsight)
-    other = None
-    if two:
+    n_made = sum((kept_main is None, compared is not None))
+    made_to = 0.95 if kept_main is not None else 0.75  # the main run's programs and playback take the rest
+    shares = iter([(made_to * k / n_made, made_to * (k + 1) / n_made) for k in range(n_made)])
+    kept_note = "".join(
+        f"kept run {k} ({v.label}); " for k, v in ((1, kept_main), (2, kept_other)) if v is not None
+    )
+
+    def step(k: int, label: str) -> str:
+        return f"{kept_note}running the line" + (f", run {k} of 2 ({label})" if two else "")
+
+    def view(run: LineRun, said: str, fraction: float) -> LineRunView:
+        if settings.hindsight:  # the exact optimum over the run's cubes: it can take a few seconds
+            status(f"{said}: solving the hindsight bound", fraction)
+        return _view(run, settings.scene, settings.hindsight)
+
+    if kept_main is not None:
+        main = view(kept_main.run, f"kept run 1 ({kept_main.label})", 0.0) if hindsight_changed else kept_main
+        run = main.run
+    else:
+        said = step(1, _run_label(settings.policy, settings.planner, cell.scene.robot_ids))
+        main_share = next(shares)
         try:
-            other_run = _one_run(scene, settings, policy, status, (0.45, 0.75))
+            run = _one_run(cell.scene, settings, settings.policy, status, step=said, share=main_share)
+        except SceneError as exc:  # what the engine refuses of the line itself, named by the page's boxes
+            raise SceneError(page_message(str(exc), settings, list(cell.scene.materials))) from None
+        main = view(run, said, main_share[1])
+    other = None
+    if kept_other is not None:
+        other = (
+            view(kept_other.run, f"kept run 2 ({kept_other.label})", made_to) if hindsight_changed else kept_other
+        )
+    elif compared is not None:
+        scene, policy = compared
+        said = step(2, _run_label(policy, settings.planner, scene.robot_ids))
+        other_share = next(shares)
+        try:
+            other_run = _one_run(scene, settings, policy, status, step=said, share=other_share)
         except SceneError as exc:  # a layout of another line scene the engine refuses on this belt
             raise SceneError(compared_message(settings.compare, str(exc))) from None
-        other = _view(other_run, settings.scene, settings.hindsight)
+        other = view(other_run, said, other_share[1])
+    if kept is not None and kept_main is not None:
+        playback, programs, zip_bytes = kept.playback, kept.programs, kept.zip_bytes
+    else:
+        playback, programs, zip_bytes = _run_products(run, status)
+    return LineOutcome(
+        cell=cell,
+        main=main,
+        other=other,
+        playback=playback,
+        programs=programs,
+        zip_bytes=zip_bytes,
+        wall_s=time.perf_counter() - wall0,
+        main_kept=kept_main is not None,
+        other_kept=kept_other is not None,
+    )
+
+
+def _run_products(run: LineRun, status: StatusCallback) -> tuple[Playback, dict[str, Program], bytes]:
+    """The main run's playback, programs and cell folder zip: what a kept run keeps (seconds a robot)."""
     sims = {}
     for k, r in enumerate(run.robots):  # a few seconds a robot: the status between them is where Cancel acts
         status(f"simulating robot {r.id}'s trajectory", 0.76 + 0.1 * k / len(run.robots))
@@ -339,15 +439,22 @@ def run_line_outcome(cell: LineCell, status: StatusCallback, files: Mapping[str,
     playback = Playback.of_line(
         run.scene, [(problems[r.id], sims[r.id]) for r in run.robots], failed=[r.failed for r in run.robots]
     )
-    return LineOutcome(
-        cell=cell,
-        main=main,
-        other=other,
-        playback=playback,
-        programs=programs,
-        zip_bytes=zip_bytes,
-        wall_s=time.perf_counter() - wall0,
-    )
+    return playback, programs, zip_bytes
+
+
+def outcome_status(outcome: LineOutcome) -> str:
+    """The status once a run is in: what the engine ran, in how long, and what was kept from the run before."""
+    run, other = outcome.main.run, outcome.other
+    line, fed, took = f"{run.sim_s:.0f} s of the line", f"{len(run.cubes)} cubes fed", f"in {outcome.wall_s:.1f} s"
+    ran_other = f"run 2 ({other.label})" if other is not None and not outcome.other_kept else None
+    if not outcome.main_kept:
+        said = f"ran {line}{f' and {ran_other}' if ran_other else ''} {took}: {fed}"
+    else:
+        said = f"kept {'run 1' if other is not None else 'the run'} ({outcome.main.label}): {line}, {fed}"
+        said += f"; ran {ran_other} {took}" if ran_other else ""
+    if other is not None and outcome.other_kept:
+        said += f"; kept run 2 ({other.label})"
+    return said
 
 
 def report_json_bytes(report: Mapping[str, Any]) -> bytes:

@@ -33,7 +33,7 @@ from app.planning.schedule import Simulation, simulate
 from app.programs.compile import compile_program
 from app.programs.format import Program, write_program_json, write_trajectory_csv
 from app.ui.controls import BATCH, LINE, RANDOM_SCENE, LineSettings, PlanSettings, SceneSettings
-from app.ui.line_work import LineCell, LineOutcome, load_line_cell, run_line_outcome
+from app.ui.line_work import LineCell, LineOutcome, cell_key, load_line_cell, outcome_status, run_line_outcome
 from app.ui.playback import Playback
 from app.ui.scoreboard import CompareRow, compare_rows
 from app.world.random_scene import cell_for, random_scene_dict
@@ -474,14 +474,19 @@ class Session:
             return future
 
     def _status_callback(self, cancel: threading.Event) -> StatusCallback:
+        """The job's progress for the page: the ticks of one step (the text before its first ': ') at most every
+        PROGRESS_INTERVAL_S, a new step at once (else a step that starts right after a tick, such as a line's
+        second run laying out its tables, would not be said until its own first tick)."""
         last = [0.0]
+        said = [""]  # the step last shown
 
         def status(text: str, fraction: float) -> None:
             if cancel.is_set() or self.closed:
                 raise Cancelled()
             now = time.monotonic()
-            if now - last[0] >= PROGRESS_INTERVAL_S or fraction <= 0.0:
-                last[0] = now
+            step = text.partition(": ")[0]
+            if now - last[0] >= PROGRESS_INTERVAL_S or fraction <= 0.0 or step != said[0]:
+                last[0], said[0] = now, step
                 self._tell("show_status", text, fraction)
 
         return status
@@ -544,14 +549,19 @@ class Session:
         self._tell("show_status", "compared every planner", 1.0)
 
     def _ensure_line_cell(self, settings: LineSettings) -> LineCell:
+        """The line of `settings`, laid out again (and its run dropped) only when what makes it changed; a kept
+        line takes the new run settings, which the downloads' names and the command line say."""
         cell = self.line_cell
-        if cell is None or cell.settings != settings:
-            self._tell("show_status", "laying out the line", 0.0)
-            cell = load_line_cell(settings, self.files)
+        if cell is not None and cell_key(cell.settings) == cell_key(settings):
             with self._lock:
-                self.line_cell, self.line_outcome = cell, None
-                self._restart_clock(LINE, playing=False)
-            self._tell("show_line_cell", cell)
+                self.line_cell = cell = replace(cell, settings=settings)
+            return cell
+        self._tell("show_status", "laying out the line", 0.0)
+        cell = load_line_cell(settings, self.files)
+        with self._lock:
+            self.line_cell, self.line_outcome = cell, None
+            self._restart_clock(LINE, playing=False)
+        self._tell("show_line_cell", cell)
         return cell
 
     def _line_load_job(self, settings: LineSettings, request: int) -> None:
@@ -562,19 +572,14 @@ class Session:
 
     def _line_job(self, settings: LineSettings, cancel: threading.Event) -> None:
         cell = self._ensure_line_cell(settings)
-        outcome = run_line_outcome(cell, self._status_callback(cancel), self.files)
+        outcome = run_line_outcome(cell, self._status_callback(cancel), self.files, previous=self.line_outcome)
         if self.closed or cancel.is_set():
             raise Cancelled()
         with self._lock:
             self.line_outcome = outcome
             self._restart_clock(LINE, playing=True)
         self._tell("show_line_outcome", outcome)
-        run = outcome.main.run
-        self._tell(
-            "show_status",
-            f"ran {run.sim_s:.0f} s of the line in {outcome.wall_s:.1f} s: {len(run.cubes)} cubes fed",
-            1.0,
-        )
+        self._tell("show_status", outcome_status(outcome), 1.0)
 
     def _tell(self, method: str, *args: object) -> None:
         """Call the listener unless the session is closed; a failing listener (page gone) is only logged."""

@@ -218,7 +218,7 @@ def test_line_mode_runs_two_robots_shows_picks_per_minute_and_its_programs_verif
             shutil.copyfile(shot, ARTIFACTS / shot.name)
 
             with page.expect_download() as info:
-                page.get_by_role("button", name="Download programs + cell manifest (zip)").click()
+                page.get_by_role("button", name="Download programs (zip)").click()
             archive = tmp_path / info.value.suggested_filename
             info.value.save_as(archive)
         finally:

@@ -1,5 +1,7 @@
-"""The line mode's set-up and readout in a real browser (Debian's chromium, driven by Playwright), at the
-two window sizes a desk has: the readout's figures, its fit in the panel, and a saved scene the CLI runs."""
+"""The line mode's set-up and dashboard in a real browser (Debian's chromium, driven by Playwright), at the
+two window sizes a desk has: the readout's figures, the fit of the dashboard (readout, charts, timeline) in
+its panel, the mode and play state on show, a second Run line that keeps the run, and a saved scene the CLI
+runs."""
 
 from __future__ import annotations
 
@@ -24,19 +26,30 @@ pytestmark = [pytest.mark.browser, pytest.mark.slow]
 
 SIZES = ((1280, 800), (1600, 1000))
 
-# Every element of the readout (the Line KPIs folder's markdown) that pokes out of its folder, as
-# "tag: left-right px of the folder's left-right": the readout must fit the panel's width.
+# Every element of the line's dashboard (the docked panel holding the readout `p`: its tables, charts,
+# timeline and downloads) that pokes out of the panel, as "tag 'text': left-right px of the panel's
+# left-right", and its scroll area if it scrolls sideways: the dashboard must fit its width.
 OUTSIDE_JS = """(p) => {
-  const root = p.parentElement, folder = p.closest('[data-with-border]');
-  const box = folder.getBoundingClientRect();
+  const panel = p.closest('[data-dock-leaf]'), view = panel.querySelector('[data-scrollarea-viewport]');
+  const box = panel.getBoundingClientRect();
   const out = [];
-  for (const e of [root, ...root.querySelectorAll('*')]) {
+  for (const e of panel.querySelectorAll('*')) {
     const r = e.getBoundingClientRect();
     if (r.width > 0 && (r.left < box.left - 0.5 || r.right > box.right + 0.5))
       out.push(`${e.tagName} '${e.textContent.slice(0, 30)}': ${r.left}-${r.right} of ${box.left}-${box.right}`);
   }
-  if (root.scrollWidth > root.clientWidth + 1) out.push(`scrolls: ${root.scrollWidth} > ${root.clientWidth}`);
+  if (view.scrollWidth > view.clientWidth + 1) out.push(`scrolls: ${view.scrollWidth} > ${view.clientWidth}`);
   return out;
+}"""
+
+# The charts' y-axis titles, as the page draws them (uPlot paints them on its canvas, out of the DOM's reach):
+# each must fit the height of its chart's plot area in uPlot's own axis font, or it is cut.
+Y_TITLES = ("points/min", "picks/min", "recovery (%)")
+TITLES_FIT_JS = """(titles) => {
+  const ctx = document.createElement('canvas').getContext('2d');
+  ctx.font = 'bold 12px system-ui, -apple-system, "Segoe UI", Roboto, "Helvetica Neue", Arial, sans-serif';
+  const plots = [...document.querySelectorAll('.uplot .u-under')].map(u => u.getBoundingClientRect().height);
+  return titles.map((t, k) => [t, ctx.measureText(t).width, plots[k]]);
 }"""
 
 
@@ -87,6 +100,18 @@ def test_an_edited_line_runs_shows_its_figures_in_the_panel_and_its_saved_scene_
             page.get_by_role("button", name="Pause", exact=True).click()
             folder = readout.locator("xpath=..")
             text = folder.inner_text()
+            # The mode on show and the play state are visibly selected: Line filled in the active colour, the
+            # batch mode's button not; the playback button says Play once paused, and the clock says so.
+            background = "b => getComputedStyle(b).backgroundColor"
+            colour = {
+                name: page.get_by_role("button", name=name, exact=True).evaluate(background)
+                for name in ("Batch cell", "Line")
+            }
+            assert colour["Line"] != colour["Batch cell"], colour
+            page.get_by_role("button", name="Play", exact=True).wait_for()
+            page.get_by_text(re.compile(r"^paused · t = [0-9.]+ s of")).wait_for()
+            status = page.get_by_text(re.compile(r"^ran \d+ s of the line and run 2 \(independent \(r1\+r2\)\)"))
+            status.wait_for()
             per_h = re.search(r"Value per hour ([0-9,]+) points/h", text)
             use = re.search(
                 r"Utilisation ([0-9.]+) % \(r1 ([0-9.]+) %, r2 ([0-9.]+) %\) · purity ([0-9.]+) %", text
@@ -97,10 +122,16 @@ def test_an_edited_line_runs_shows_its_figures_in_the_panel_and_its_saved_scene_
             assert per_h and use and lost, text
             assert int(lost[1]) == 0 or lost[3], text  # lost cubes come with their reasons, counted
 
-            for width, height in SIZES:  # the readout fits its panel at both sizes
+            # The timeline: a row per robot, under the charts.
+            gantt = page.locator(".sortcell-gantt")
+            assert gantt.locator("text", has_text=re.compile(r"^r[12]$")).count() == 2
+            assert page.locator(".uplot").count() == 3
+            for width, height in SIZES:  # the dashboard fits its panel at both sizes, its axis titles whole
                 page.set_viewport_size({"width": width, "height": height})
-                page.wait_for_timeout(300)
+                page.wait_for_timeout(500)
                 assert readout.evaluate(OUTSIDE_JS) == []
+                for title, text_px, plot_px in page.evaluate(TITLES_FIT_JS, list(Y_TITLES)):
+                    assert text_px < plot_px, (title, text_px, plot_px, width)
                 readout.scroll_into_view_if_needed()
                 page.wait_for_timeout(300)
                 shot = tmp_path / f"sortcell_ui_line_{width}x{height}.png"
@@ -117,6 +148,12 @@ def test_an_edited_line_runs_shows_its_figures_in_the_panel_and_its_saved_scene_
                 page.get_by_role("button", name="Download line report (JSON)").click()
             report = tmp_path / info.value.suggested_filename
             info.value.save_as(report)
+
+            # Nothing to compare with any more: Run line keeps the run it has, and runs nothing.
+            choose(page, "Compare with", "nothing")
+            page.get_by_role("button", name="Run line", exact=True).click()
+            page.get_by_text(re.compile(r"^kept the run \(coordinated \(r1\+r2\)\)")).wait_for()
+            assert "compared:" not in readout.locator("xpath=..").inner_text()
         finally:
             context.close()
 

@@ -365,6 +365,38 @@ def test_the_readout_gives_the_runs_value_per_hour_utilisation_purity_and_why_cu
     )
 
 
+def test_the_readout_leads_with_the_per_hour_figures_and_names_its_units_and_materials_colours(
+    outcome: LineOutcome,
+):
+    """Value per hour first, then utilisation and purity, then what was lost; the tables' value columns
+    carry the scene's value unit, and each material's row a square of the colour its cubes are drawn in."""
+    md = kpi_markdown(outcome.main, outcome.other, 10.0)
+    blocks = md.split("\n\n")
+    assert blocks[0].startswith("**Value per hour") and blocks[1].startswith("**Utilisation")
+    assert blocks[2].startswith("**Lost") and blocks[3].startswith("**Line value")
+    assert "| at t = 10.0 s | sorted | value (points) | share |" in md
+    assert "| last minute | picks/min | points/min |" in md
+    scene = outcome.main.run.scene
+    for name, mat in scene.materials.items():
+        r, g, b = (round(255 * c) for c in mat.rgb)
+        assert re.search(
+            rf"\| <span style=\"[^\"]*background:rgb\({r}, {g}, {b}\);[^\"]*\"></span>{name} \|", md
+        ), name
+
+
+def test_a_material_name_is_text_in_the_readouts_table_not_markup_or_a_cell_border():
+    from app.ui.line_board import swatch
+    from app.world.scene import Material
+
+    name = "glass | <b>clear</b>"
+    cell = swatch(name, Material(name=name, value=1.0, color="#808080", rgb=(0.5, 0.5, 0.5))).split("</span>", 1)[
+        1
+    ]
+    assert cell == "glass \\| &lt;b&gt;clear&lt;/b&gt;"
+    row = f"| {cell} | 1 |"
+    assert len(re.split(r"(?<!\\)\|", row)) == 4  # the row's own borders only: "", name, "1", ""
+
+
 def test_the_hindsight_bound_is_shown_when_asked_and_bounds_the_run():
     settings = replace(LINE2, compare=NO_COMPARISON, duration_s=2.0, hindsight=True)
     result = run_line_outcome(load_line_cell(settings, scene_files()), lambda _t, _f: None, scene_files())
@@ -683,7 +715,7 @@ def line_landmarks(scene) -> np.ndarray:
 
 
 @pytest.mark.parametrize(("width", "height"), [(1280, 800), (1600, 1000), (800, 600)])
-def test_the_fitted_view_holds_a_four_robot_line_left_of_the_panel(width: int, height: int):
+def test_the_fitted_view_holds_a_four_robot_line_on_the_canvas(width: int, height: int):
     from app.ui.cell import camera_view
 
     cell = load_line_cell(replace(LINE2, models=("scara4",) * 4), scene_files())
@@ -691,11 +723,10 @@ def test_the_fitted_view_holds_a_four_robot_line_left_of_the_panel(width: int, h
     points = line_landmarks(cell.scene)
     eye, look = (np.array(v) for v in fit_view(cell.scene, cell.view_spheres, fov=fov, aspect=aspect))
     xy = _project(eye, look, points, fov, aspect)
-    panel = 1 - 2 * 340 / 1280  # the 20 em panel and its margin, at the narrowest canvas tested
-    assert xy[:, 0].min() >= -1 and xy[:, 0].max() <= panel and np.abs(xy[:, 1]).max() <= 1
+    assert np.abs(xy).max() <= 1  # the panels dock beside the canvas: all of it is the view's
     assert xy[:, 0].max() - xy[:, 0].min() > 1.0  # and fills the view: not a speck in the distance
     old = _project(*(np.array(v) for v in camera_view(cell.scene)), points, fov, aspect)
-    assert old[:, 0].min() < -1 or old[:, 0].max() > panel  # the view before: part of the line out of sight
+    assert np.abs(old).max() > 1  # the view before: part of the line out of sight
 
 
 # ------------------------------------------------------------------------------------------ the page
@@ -787,6 +818,9 @@ def test_the_view_is_fitted_to_the_line_each_time_it_is_laid_out(line_page):
     assert np.allclose(camera.position, eye) and np.allclose(camera.look_at, look)
     xy = _project(np.asarray(camera.position), np.asarray(camera.look_at), line_landmarks(cell.scene), fov, aspect)
     assert np.abs(xy).max() <= 1  # every robot and the whole belt on the tab's canvas
+    camera.position, camera.look_at = (5.0, 5.0, 5.0), (5.0, 5.0, 0.0)  # the person looks elsewhere
+    line_page.on_fit_view()  # and presses Fit view
+    assert np.allclose(camera.position, eye) and np.allclose(camera.look_at, look)
 
 
 @pytest.mark.slow

@@ -121,6 +121,36 @@ def test_a_tab_plans_and_shows_the_scoreboard_program_and_downloads(planner: Pla
         close_tab(tab, page)
 
 
+def test_the_mode_on_show_and_the_play_state_are_marked_on_their_buttons(planner: PlannerServer):
+    """viser's button groups show no choice: the mode on show is its filled, ticked button, and the playback
+    button says what a click does (Pause while playing), as the clock says the state."""
+    tab, page = open_tab(planner)
+    try:
+        buttons = page.panel.mode_buttons
+        assert (buttons["batch"].color, buttons["line"].color) == ("blue", "gray")
+        page.on_mode("line")
+        page.session.when_idle().result(timeout=60)
+        assert (buttons["batch"].color, buttons["line"].color) == ("gray", "blue")
+        assert buttons["line"].icon is not None and buttons["batch"].icon is None
+        page.on_mode("batch")
+        assert (buttons["batch"].color, buttons["line"].color) == ("blue", "gray")
+        play = page.panel.play_pause
+        page.on_play(True)
+        assert (
+            page.session.clock.playing
+            and play.label == "Pause"
+            and "**playing** · t = " in page.panel.clock.content
+        )
+        page.on_play(False)
+        assert (
+            not page.session.clock.playing
+            and play.label == "Play"
+            and "**paused** · t = " in page.panel.clock.content
+        )
+    finally:
+        close_tab(tab, page)
+
+
 def test_bad_values_are_refused_with_a_visible_message(planner: PlannerServer):
     tab, page = open_tab(planner)
     try:

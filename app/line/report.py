@@ -656,16 +656,17 @@ def _title(report: Mapping[str, Any]) -> str:
     )
 
 
-# The timeline's kinds (app.line.timeline.KINDS) as the Gantt chart colours them: work in blues and greens,
-# waiting in warm colours, idle in grey.
+# The timeline's kinds (app.line.timeline.KINDS) as the Gantt charts colour them (this report's figure and the
+# page's): work in teals and olive, waiting in oranges, idle in light grey, a fault in dark grey; none is the
+# green, blue or red of the built-in materials, which the page keeps for them alone.
 KIND_COLOURS = {
-    "move": "tab:blue",
-    "grip": "tab:green",
-    "release": "tab:cyan",
-    "wait-zone": "tab:red",
-    "wait-cube": "tab:orange",
-    "idle": "0.85",
-    "stopped": "0.25",  # a fault held it
+    "move": "#17becf",
+    "grip": "#bcbd22",
+    "release": "#9edae5",
+    "wait-zone": "#ff7f0e",
+    "wait-cube": "#ffbb78",
+    "idle": "#e0e0e0",
+    "stopped": "#404040",  # a fault held it
 }
 
 
@@ -770,6 +771,7 @@ def plot_line(path: str | Path, report: Mapping[str, Any], colors: Mapping[str, 
 
 
 __all__ = [
+    "KIND_COLOURS",
     "READ_FORMATS",
     "REPORT_FORMAT",
     "SCHEMA_PATH",

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import viser
 
 from app.line.curves import series_csv
@@ -47,7 +48,7 @@ from app.ui.line_work import (
     scene_json_bytes,
 )
 from app.ui.listing import listing_markdown
-from app.ui.panel import MODE_LABELS, NO_PLAN, PLAYBACK_RATES, ControlPanel
+from app.ui.panel import NO_PLAN, PLAYBACK_RATES, ControlPanel
 from app.ui.scoreboard import CompareRow, compare_markdown, scoreboard_markdown
 from app.ui.session import (
     BATCH,
@@ -68,6 +69,7 @@ from app.world.scene_file import load_scene
 log = logging.getLogger(__name__)
 
 FRAME_S = 0.04  # playback loop period: 25 frames a second
+FIT_ECHO_S = 1.0  # s after a fit in which a camera report may still be the view before it (not a person's move)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -133,6 +135,8 @@ class ClientPage:
         if self.lines:
             self.panel.line.fill_from(next(iter(self.lines.values())))
         self.session = Session(files=files, listener=self)
+        # the view last fitted: the line, the camera's position, the canvas's aspect, when (monotonic s)
+        self._fitted: tuple[LineCell, tuple[float, float, float], float, float] | None = None
         self._wire()
         settings, _, error = self.validate()
         if settings is not None:
@@ -206,14 +210,16 @@ class ClientPage:
         p.plan_button.on_click(plan_clicked)
         p.compare_button.on_click(compare_clicked)
         p.cancel_button.on_click(lambda _: self.session.cancel())
-        p.play_pause.on_click(lambda event: self.on_play(event.target.value == "Play"))
+        p.play_pause.on_click(lambda _: self.on_play(not self.session.clock.playing))
         p.time.on_update(by_user(lambda _: self.on_scrub(p.time.value)))
         p.rate.on_update(by_user(lambda _: self.on_rate(p.rate.value)))
         p.download_program.on_click(lambda _: self.download("program"))
         p.download_csv.on_click(lambda _: self.download("trajectory"))
 
+        self.client.camera.on_update(lambda _: self.on_camera())
         line = p.line
-        p.mode.on_click(lambda event: self.on_mode(LINE if event.target.value == MODE_LABELS[LINE] else BATCH))
+        for mode, button in p.mode_buttons.items():
+            button.on_click(self._mode_clicked(mode))
         line.scene.on_update(by_user(lambda _: self.on_line_scene_changed()))
         line.n_robots.on_update(by_user(lambda _: self.on_line_robots_changed()))
         layout: tuple[Any, ...] = (*line.models, line.speed, line.rate, line.camera, line.motion)
@@ -241,9 +247,16 @@ class ClientPage:
             self.save_line_scene()
 
         line.save_scene.on_click(save_scene_clicked)
+        line.fit_view.on_click(lambda _: self.on_fit_view())
         line.download_report.on_click(lambda _: self.download_line("report"))
         line.download_series.on_click(lambda _: self.download_line("series"))
         line.download_zip.on_click(lambda _: self.download_line("programs"))
+
+    def _mode_clicked(self, mode: str) -> Callable[[viser.GuiEvent[Any]], None]:
+        def clicked(_: viser.GuiEvent[Any]) -> None:
+            self.on_mode(mode)
+
+        return clicked
 
     # The callbacks' work, as plain methods (tests call them directly).
     def on_mode(self, mode: str) -> None:
@@ -387,7 +400,9 @@ class ClientPage:
         return self.session.request_compare(scene, plan) is not None
 
     def on_play(self, playing: bool) -> None:
+        """Play or pause; the button and clock show the new state at once."""
         self.session.set_playing(playing)
+        self.render(self.session.clock.t)
 
     def on_scrub(self, t: Any) -> None:
         try:
@@ -433,7 +448,7 @@ class ClientPage:
             if playback is None or not self.alive():
                 return
             self.view.show(playback, t)
-            self.panel.show_time(t, playback.t_end)
+            self.panel.show_time(t, playback.t_end, playing=self.session.clock.playing)
             if self.session.mode == LINE:
                 line = self.session.line_outcome
                 if line is not None:
@@ -567,8 +582,8 @@ class ClientPage:
             self.render(self.session.clock.t)
 
     def _fit_line_view(self, cell: LineCell) -> None:
-        """The camera set so that the whole belt and every robot are in view, left of the panel, for the
-        tab's own field of view and canvas (as it last reported them)."""
+        """The camera set so that the whole belt and every robot are in view, for the tab's own field of
+        view and canvas (as it last reported them)."""
         camera = self.client.camera
         try:
             fov, aspect = float(camera.fov), float(camera.aspect)
@@ -576,7 +591,34 @@ class ClientPage:
             fov, aspect = DEFAULT_FOV, DEFAULT_ASPECT
         if not (0.0 < fov < 3.0 and 0.2 < aspect < 10.0):
             fov, aspect = DEFAULT_FOV, DEFAULT_ASPECT
-        camera.position, camera.look_at = fit_view(cell.scene, cell.view_spheres, fov=fov, aspect=aspect)
+        eye, look = fit_view(cell.scene, cell.view_spheres, fov=fov, aspect=aspect)
+        camera.position, camera.look_at = eye, look
+        self._fitted = (cell, eye, aspect, time.monotonic())
+
+    def on_fit_view(self) -> None:
+        """Fit view button: the line on show (laid out, or run) wholly in view again."""
+        cell = self.session.line_cell
+        with self._lock:
+            if cell is not None and self.session.mode == LINE:
+                self._fit_line_view(cell)
+
+    def on_camera(self) -> None:
+        """The tab reported its camera: when its canvas changed shape (the dashboard docked, the window
+        resized) and the view is still the one fitted, fit it again; a view the person moved is left alone."""
+        with self._lock:
+            if self._fitted is None or self.session.mode != LINE:
+                return
+            cell, eye, aspect, fitted_at = self._fitted
+            camera = self.client.camera
+            try:
+                moved = not np.allclose(camera.position, eye, atol=1e-3)
+                reshaped = abs(float(camera.aspect) / aspect - 1.0) > 0.02
+            except (AssertionError, ZeroDivisionError):
+                return
+            if moved and time.monotonic() - fitted_at > FIT_ECHO_S:
+                self._fitted = None  # the person's view from now on
+            elif reshaped:
+                self._fit_line_view(cell)
 
 
 class PlannerServer:

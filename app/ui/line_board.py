@@ -6,7 +6,8 @@ import math
 
 from app.line.curves import KpiCurves, upto
 from app.ui.line_work import LineRunView
-from app.ui.scoreboard import fmt_value
+from app.ui.scoreboard import fmt_value, md_cell, rgb255
+from app.world.scene import Material
 
 NO_LINE_RUN = "No line run yet: set the line up and press **Run line**."
 
@@ -29,11 +30,23 @@ def _pct(x: float) -> str:
     return "—" if not math.isfinite(x) else f"{100 * x:.1f} %"
 
 
+def swatch(material: str, mat: Material) -> str:
+    """A material's name after a square of its colour (the scene's, as its cubes are drawn), for markdown."""
+    r, g, b = rgb255(mat.rgb)
+    square = (
+        f'<span style="display:inline-block;width:0.8em;height:0.8em;margin-right:0.35em;vertical-align:-0.05em;'
+        f'background:rgb({r}, {g}, {b});border:1px solid rgba(0, 0, 0, 0.35)"></span>'
+    )
+    return square + md_cell(material)
+
+
 def kpi_markdown(main: LineRunView, other: LineRunView | None, t: float) -> str:
-    """The readout at t: the whole run's figures (run_lines), then tables narrow enough for the panel: the
-    line, each robot and the compared run's line (sorted, value, share; picks/min and value/min over the
-    sliding minute), and recovery per material and in total (the line's: a cube is lost by the line, not by
-    one robot) beside the compared run's; the hindsight bound when computed."""
+    """The readout at t: first the whole run's figures (run_lines: value per hour, utilisation and purity,
+    what was lost and why; the bins' net value when anything was missorted), then the run's value beside the
+    hindsight bound and the compared run, then tables narrow enough for the dashboard: the line, each robot
+    and the compared run's line (sorted, value, share; picks and value per minute over the last minute),
+    and recovery per material and in total (the line's: a cube is lost by the line, not by one robot)
+    beside the compared run's."""
     c = main.curves
     k = _at(c, t)
     k_other = _at(other.curves, t) if other is not None else None
@@ -49,8 +62,9 @@ def kpi_markdown(main: LineRunView, other: LineRunView | None, t: float) -> str:
         line = curves.value["line"][k]
         return "—" if key == "line" or line <= 0 else f"{100 * curves.value[key][k] / line:.0f} %"
 
-    counts = [f"| at t = {t:.1f} s | sorted | value | share |", "|---|---:|---:|---:|"]
-    rates = ["| sliding minute | picks/min | value/min |", "|---|---:|---:|"]
+    unit = main.report["value_unit"]
+    counts = [f"| at t = {t:.1f} s | sorted | value ({unit}) | share |", "|---|---:|---:|---:|"]
+    rates = [f"| last minute | picks/min | {unit}/min |", "|---|---:|---:|"]
     for name, short, curves, key, at in named:
         if at is None:
             counts.append(f"| {name} | 0 | 0 | — |")
@@ -72,7 +86,8 @@ def kpi_markdown(main: LineRunView, other: LineRunView | None, t: float) -> str:
             math.nan if at is None else (curves.recovery[at] if m is None else curves.recovery_per_material[m][at])
             for curves, at in runs
         ]
-        rec.append(f"| {m if m is not None else '**total**'} | " + " | ".join(_pct(v) for v in vals) + " |")
+        name = swatch(m, main.run.scene.materials[m]) if m is not None else "**total**"
+        rec.append(f"| {name} | " + " | ".join(_pct(v) for v in vals) + " |")
     kpi = main.report["kpi"]
     head = (
         f"**Line value {fmt_value(main.run.value)}** ({main.label}): {kpi['sorted']} of {kpi['fed']} cubes "
@@ -89,10 +104,11 @@ def kpi_markdown(main: LineRunView, other: LineRunView | None, t: float) -> str:
             head += f" · no hindsight bound: {hindsight['refused']}"
     if other is not None:
         head += f" · compared: {other.label}, value {fmt_value(other.run.value)}"
-    blocks = [head, *run_lines(main, other)]
+    blocks = run_lines(main, other)
     bins = _bins_line(main, other)
     if bins:
         blocks.append(bins)
+    blocks.append(head)
     return "\n\n".join([*blocks, "\n".join(counts), "\n".join(rates), "\n".join(rec)])
 
 

@@ -1,8 +1,10 @@
 """The line mode's controls and results in one browser tab: it owns their GUI handles and shows what it is told.
 
 The setup folder describes a line (a line scene, then robots, belt, feed, camera, duration, policy,
-planner, motion and what to compare with) and runs it; the results folders hold the KPI readout at the
-playback time, uPlot curves of the KPIs up to that time, and the downloads.
+planner, motion and what to compare with) and runs it. The results have a dashboard of their own, docked left
+of the view and wider than the control panel: the KPI readout at the playback time, uPlot curves of the KPIs
+up to that time, each robot's timeline with the playback's cursor, and the downloads. One colour per material
+(the scene's, as the cubes are drawn), robots in colours no material has, a compared run dashed.
 """
 
 from __future__ import annotations
@@ -34,16 +36,19 @@ from app.ui.controls import (
     mix_label,
 )
 from app.ui.line_board import NO_LINE_RUN
+from app.ui.line_gantt import GanttRow, gantt_html, gantt_rows
 from app.ui.line_work import LineOutcome
 from app.ui.widgets import StatusPanel, number_text, set_value
 from app.world.motion import MOTIONS
 from app.world.scene import Scene
 
 DEFAULT_DURATION_S = 30.0  # s of feed: a two-robot line runs in about as long on this machine
-ROBOT_COLORS = ("#1f77b4", "#ff7f0e", "#9467bd", "#8c564b")  # r1..r4 in the curves
-LINE_COLOR = "#222222"
-COMPARED_COLOR = "#d62728"
+ROBOT_COLORS = ("#9467bd", "#8c564b", "#e377c2", "#7f7f7f")  # r1..r4 in the curves: no material's green, blue, red
+LINE_COLOR = "#222222"  # the line's total; the compared run's is the same, dashed
+COMPARED_DASH = [6, 4]
 PLOT_MIN_INTERVAL_S = 0.25  # wall s between two updates of the curves while playing
+DASHBOARD_WIDTH_PX = 480  # the dashboard docked left of the view (a person can drag it wider)
+CHART_ASPECT = 1.6  # width / height of a chart in the dashboard
 
 
 def hex_color(rgb: tuple[float, float, float]) -> str:
@@ -58,8 +63,8 @@ def mix_texts(scene: Scene) -> dict[str, str]:
 
 
 class LinePanel(StatusPanel):
-    """GUI of the line mode. Built in two steps, so that its folders sit among the batch mode's (viser
-    orders elements by creation): the setup folder here, the results with `add_result_folders`."""
+    """GUI of the line mode: its setup folder in the control panel (made here, among the batch mode's folders:
+    viser orders elements by creation) and its dashboard (`add_dashboard`)."""
 
     def __init__(self, client: viser.ClientHandle, *, scenes: list[str], robots: list[str]) -> None:
         gui = client.gui
@@ -97,6 +102,9 @@ class LinePanel(StatusPanel):
                     f"{hindsight_limit(2)} with several"
                 ),
             )
+            self.fit_view = gui.add_button(
+                "Fit view", icon=viser.Icon.FOCUS_CENTERED, hint="the whole line in view again, as after a layout"
+            )
             self.save_scene = gui.add_button(
                 "Save line scene",
                 icon=viser.Icon.DOWNLOAD,
@@ -114,31 +122,38 @@ class LinePanel(StatusPanel):
         self.materials: list[str] = []
         self._mix_callbacks: list[Callable[[Any], None]] = []
         self._same_layouts: set[str] = set()  # line scenes whose robots are the line's own
-        self.results: list[viser.GuiFolderHandle] = []
         self.plots: dict[str, viser.GuiUplotHandle] = {}
+        self._gantt: tuple[list[GanttRow], float] | None = None  # the run's rows and span, once it ran
         self._x = np.zeros(0)  # s: the charts' clock
         self._columns: dict[str, list[np.ndarray]] = {}  # chart -> its curves on that clock
         self._shown: dict[str, str] = {}
         self._plotted_n, self._plotted_at = -1, 0.0
 
-    def add_result_folders(self) -> None:
-        """The KPI and download folders, placed after the playback folder."""
+    def add_dashboard(self) -> None:
+        """The line's dashboard, a panel of its own docked left of the view: readout, charts, timeline and
+        downloads."""
         gui = self.client.gui
-        self.kpi_folder = gui.add_folder("Line KPIs", visible=False)
-        with self.kpi_folder:
+        self.dashboard = gui.add_panel(visible=False)
+        with self.dashboard.add_tab("Line dashboard", viser.Icon.DASHBOARD):
             self.kpis = gui.add_markdown(NO_LINE_RUN)
-        self.download_folder = gui.add_folder("Line downloads", visible=False)
-        with self.download_folder:
-            self.download_report = gui.add_button(
-                "Download line report (JSON)", icon=viser.Icon.DOWNLOAD, disabled=True
-            )
-            self.download_series = gui.add_button(
-                "Download KPI series (CSV)", icon=viser.Icon.DOWNLOAD, disabled=True
-            )
-            self.download_zip = gui.add_button(
-                "Download programs + cell manifest (zip)", icon=viser.Icon.DOWNLOAD, disabled=True
-            )
-        self.results = [self.kpi_folder, self.download_folder]
+            self.charts = gui.add_folder("KPIs over time", visible=False)  # shown with a run's charts
+            self.timeline = gui.add_html("")
+            self.download_folder = gui.add_folder("Line downloads")
+            with self.download_folder:
+                self.download_report = gui.add_button(
+                    "Download line report (JSON)", icon=viser.Icon.DOWNLOAD, disabled=True
+                )
+                self.download_series = gui.add_button(
+                    "Download KPI series (CSV)", icon=viser.Icon.DOWNLOAD, disabled=True
+                )
+                self.download_zip = gui.add_button(
+                    "Download programs (zip)",
+                    icon=viser.Icon.DOWNLOAD,
+                    disabled=True,
+                    hint="every robot's program and the cell manifest: sortcell verify cell.json checks them",
+                )
+        self.dashboard.dock_left()
+        self.dashboard.set_width(DASHBOARD_WIDTH_PX)
 
     # ----------------------------------------------------------------------------------- reading
     def values(self) -> dict[str, Any]:
@@ -162,8 +177,7 @@ class LinePanel(StatusPanel):
     # ----------------------------------------------------------------------------------- showing
     def set_visible(self, visible: bool) -> None:
         self.setup.visible = visible
-        for folder in self.results:
-            folder.visible = visible
+        self.dashboard.visible = visible
 
     def show_busy(self, busy: bool, *, progress: bool = True) -> None:
         """One job at a time per tab: buttons off while one runs; `progress`: it is this folder's job."""
@@ -246,17 +260,21 @@ class LinePanel(StatusPanel):
 
     # ------------------------------------------------------------------------------------- curves
     def clear_curves(self) -> None:
-        """No run: no charts (a new layout is not the run they drew)."""
+        """No run: no charts and no timeline (a new layout is not the run they drew)."""
         for plot in self.plots.values():
             plot.remove()
         self.plots = {}
         self._plotted_n, self._plotted_at = -1, 0.0
+        self._gantt = None
+        self.timeline.content = ""
+        self.charts.visible = False
 
     def show_outcome(self, outcome: LineOutcome) -> None:
-        """Rebuild the curves for this run's robots and the run compared with (drawn from t = 0 on)."""
+        """Rebuild the curves for this run's robots and the run compared with (drawn from t = 0 on), and its
+        robots' timeline."""
         self.clear_curves()
-        gui = self.client.gui
         main, other = outcome.main.curves, outcome.other.curves if outcome.other is not None else None
+        unit = outcome.main.report["value_unit"]
         materials = outcome.cell.scene.materials
         # One clock for both runs: every point of each; a run is read at its last point (NaN once it ended).
         x = self._x = np.unique(np.concatenate([main.t, other.t])) if other is not None else main.t
@@ -266,13 +284,21 @@ class LinePanel(StatusPanel):
             if other is not None:
                 cols.append(on_clock(other.t, getattr(other, key)["line"], x))
             self._columns[key] = cols
-        cols = [on_clock(main.t, main.recovery, x)]
-        cols += [on_clock(main.t, main.recovery_per_material[m], x) for m in main.recovery_per_material]
+        per_material = [m for m in materials if m in main.recovery_per_material]
+        cols = [100 * on_clock(main.t, main.recovery, x)]
+        cols += [100 * on_clock(main.t, main.recovery_per_material[m], x) for m in per_material]
         if other is not None:
-            cols.append(on_clock(other.t, other.recovery, x))
+            cols.append(100 * on_clock(other.t, other.recovery, x))
+            cols += [100 * on_clock(other.t, other.recovery_per_material[m], x) for m in per_material
+                     if m in other.recovery_per_material]  # fmt: skip
         self._columns["recovery"] = cols
-        with self.kpi_folder:
-            for key, title in (("value_per_min", "value per minute"), ("picks_per_min", "picks/min")):
+        compared = f"compared: {other.label}" if other is not None else ""
+        rates = (
+            ("value_per_min", f"value per minute ({unit}/min)", f"{unit}/min"),
+            ("picks_per_min", "picks per minute (picks/min)", "picks/min"),
+        )
+        with self.charts:
+            for key, title, y_label in rates:
                 series: list[Any] = [
                     {"label": "t (s)"},
                     {"label": f"line: {main.label}", "stroke": LINE_COLOR, "width": 2},
@@ -282,40 +308,44 @@ class LinePanel(StatusPanel):
                     for k, rid in enumerate(r for r in main.value if r != "line")
                 ]
                 if other is not None:
-                    series.append(
-                        {"label": f"compared: {other.label}", "stroke": COMPARED_COLOR, "width": 2, "dash": [6, 4]}
-                    )
-                self.plots[key] = gui.add_uplot(
-                    data=tuple(np.zeros(1) for _ in series),
-                    series=tuple(series),
-                    title=title + " (sliding minute)",
-                    scales={"x": {"time": False}},
-                    axes=({"label": "t (s)"}, {"label": title}),
-                    aspect=1.6,
-                )
+                    series.append({"label": compared, "stroke": LINE_COLOR, "width": 2, "dash": COMPARED_DASH})
+                self.plots[key] = self._chart(series, title + ", over the last minute", y_label)
             series = [{"label": "t (s)"}, {"label": "total", "stroke": LINE_COLOR, "width": 2}]
-            series += [{"label": m, "stroke": hex_color(mat.rgb), "width": 1} for m, mat in materials.items()]
+            series += [{"label": m, "stroke": hex_color(materials[m].rgb), "width": 1} for m in per_material]
             if other is not None:
-                series.append(
-                    {
-                        "label": f"compared total: {other.label}",
-                        "stroke": COMPARED_COLOR,
-                        "width": 2,
-                        "dash": [6, 4],
-                    }
-                )
-            self.plots["recovery"] = gui.add_uplot(
-                data=tuple(np.zeros(1) for _ in series),
-                series=tuple(series),
-                title="recovery (value sorted / value decided)",
-                scales={"x": {"time": False}, "y": {"auto": False, "range": [0.0, 1.0]}},
-                axes=({"label": "t (s)"}, {"label": "recovery"}),
-                aspect=1.6,
+                dashed = {"width": 2, "dash": COMPARED_DASH}
+                series.append({"label": f"{compared}, total", "stroke": LINE_COLOR, **dashed})
+                series += [
+                    {"label": f"compared {m}", "stroke": hex_color(materials[m].rgb), **dashed, "width": 1}
+                    for m in per_material if m in other.recovery_per_material
+                ]  # fmt: skip
+            self.plots["recovery"] = self._chart(
+                series, "recovery: value sorted of value decided (%)", "recovery (%)", y_range=(0.0, 105.0)
             )
+        self.charts.visible = True
+        report = outcome.main.report
+        self._gantt = (gantt_rows(report), float(report["sim_s"]))
+
+    def _chart(
+        self, series: list[Any], title: str, y_label: str, *, y_range: tuple[float, float] | None = None
+    ) -> viser.GuiUplotHandle:
+        """A chart of the dashboard, on the run's clock in s (`y_range`: fixed, a little above a top value so
+        that a curve along it is not cut)."""
+        scales: dict[str, Any] = {"x": {"time": False}}
+        if y_range is not None:
+            scales["y"] = {"auto": False, "range": list(y_range)}
+        return self.client.gui.add_uplot(
+            data=tuple(np.zeros(1) for _ in series),
+            series=tuple(series),
+            title=title,
+            scales=scales,
+            axes=({"label": "t (s)"}, {"label": y_label, "size": 56}),
+            aspect=CHART_ASPECT,
+        )
 
     def show_curves(self, outcome: LineOutcome, t: float) -> None:
-        """The curves up to playback time t (only when a new point has come into view); at the playback's
-        end, all of both runs (the compared run may end later)."""
+        """The curves up to playback time t (only when a new point has come into view) and the timeline's
+        cursor at t; at the playback's end, all of both runs (the compared run may end later)."""
         if not self.plots:
             return
         x = self._x
@@ -333,3 +363,6 @@ class LinePanel(StatusPanel):
                 self.plots[key].data = tuple(np.array([np.nan if k else 0.0]) for k in range(len(cols) + 1))
             else:
                 self.plots[key].data = (x[:n], *(c[:n] for c in cols))
+        if self._gantt is not None:
+            rows, span = self._gantt
+            self.timeline.content = gantt_html(rows, span, t)

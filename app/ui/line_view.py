@@ -1,5 +1,6 @@
-"""The line's view: where the camera stands so that the whole line (belt, bins, every robot) is in sight, left
-of the control panel, whatever the number of robots (the page fits it after every layout change)."""
+"""The line's view: where the camera stands so that the whole line (belt, bins, every robot) is in sight on the
+canvas, whatever the number of robots (the page fits it after every layout change). The control panel and the
+line's dashboard are docked beside the canvas, so none of it is covered."""
 
 from __future__ import annotations
 
@@ -12,7 +13,6 @@ from app.world.robot import load_robot
 from app.world.scene import Scene
 
 VIEW_ELEVATION = math.radians(50.0)  # the view looks down at the line from the robots' side of the belt
-PANEL_SHARE = 0.30  # of the canvas's width, on its right, that the control panel may cover (20 em of 1280 px)
 VIEW_MARGIN = 0.05  # of each half of the canvas left free at its edges
 DEFAULT_FOV, DEFAULT_ASPECT = 0.873, 1.6  # rad, width / height: for a tab that has not reported its own
 
@@ -57,12 +57,12 @@ def view_axes(scene: Scene) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 def view_window(fov: float, aspect: float) -> tuple[float, float, float, float]:
     """(x_lo, x_hi, y_lo, y_hi): the slopes (x / z, y / z in camera axes) of the edges of the part of the
-    canvas a fitted view fills: all of it but VIEW_MARGIN at each edge and PANEL_SHARE on the right."""
+    canvas a fitted view fills: all of it but VIEW_MARGIN at each edge."""
     ty = math.tan(fov / 2)
     tx = ty * aspect
     return (
         -tx * (1 - VIEW_MARGIN),
-        tx * (1 - 2 * PANEL_SHARE - VIEW_MARGIN),
+        tx * (1 - VIEW_MARGIN),
         -ty * (1 - VIEW_MARGIN),
         ty * (1 - VIEW_MARGIN),
     )

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Final, Literal
 
 import numpy as np
 import viser
@@ -29,6 +29,10 @@ from app.world.scene import Scene
 PLAYBACK_RATES = (0.1, 10.0)  # playback seconds per wall-clock second
 NO_PLAN = "No plan yet: choose a planner and press **Plan**."
 MODE_LABELS = {BATCH: "Batch cell", LINE: "Line"}  # the Mode buttons
+# a Mode button of the mode on show, and the other
+ACTIVE_COLOR: Final[Literal["blue"]] = "blue"
+INACTIVE_COLOR: Final[Literal["gray"]] = "gray"
+PLAY_LABELS = {True: "Pause", False: "Play"}  # the playback button says what a click does: Pause while playing
 MODE_NOTES = {
     BATCH: "One robot, one batch of cubes known at t = 0: plan it.",
     LINE: "A sorting line: a fed stream seen by a camera, one to four robots. Set it up, press **Run line**.",
@@ -53,6 +57,7 @@ class ControlPanel(StatusPanel):
         self.client = client
         gui.configure_theme(control_width="medium", show_share_button=False, dark_mode=False)
         gui.set_panel_label("SortCell planner")
+        gui.main_panel.dock_right()  # beside the view, not over it: the line's dashboard docks on the left
         defaults = ga_defaults(DEFAULT_PLANNER)
 
         # Number boxes are text inputs on purpose. viser's number input never sends an emptied box to the
@@ -62,7 +67,12 @@ class ControlPanel(StatusPanel):
         def number_box(label: str, value: float, accepted: str, *, visible: bool = True) -> viser.GuiTextHandle:
             return gui.add_text(label, number_text(value), hint=accepted, visible=visible)
 
-        self.mode = gui.add_button_group("Mode", tuple(MODE_LABELS.values()))
+        # Two buttons, not a button group: viser's group shows no choice, and the mode on show must be seen.
+        self.mode_buttons = {
+            mode: gui.add_button(label, color=ACTIVE_COLOR if mode == BATCH else INACTIVE_COLOR,
+                                 icon=viser.Icon.CHECK if mode == BATCH else None)
+            for mode, label in MODE_LABELS.items()
+        }  # fmt: skip
         self.mode_note = gui.add_markdown(MODE_NOTES[BATCH])
 
         self.cell_folder = gui.add_folder("Cell")
@@ -98,14 +108,15 @@ class ControlPanel(StatusPanel):
         self.line = LinePanel(client, scenes=line_scenes, robots=robots)
 
         with gui.add_folder("Playback"):
-            self.play_pause = gui.add_button_group("Playback", ("Play", "Pause"))
+            self.play_pause = gui.add_button(PLAY_LABELS[False], icon=viser.Icon.PLAYER_PLAY)
+            self._playing = False  # what the button shows
             self.time = gui.add_slider("Time (s)", min=0.0, max=1.0, step=0.01, initial_value=0.0)
             self.rate = gui.add_slider(
                 "Playback speed (x)", min=PLAYBACK_RATES[0], max=PLAYBACK_RATES[1], step=0.1, initial_value=1.0
             )
             self.clock = gui.add_markdown("t = 0.00 s")
 
-        self.line.add_result_folders()
+        self.line.add_dashboard()
 
         self.batch_folders = [self.cell_folder, self.planner_folder]
         self.scoreboard_folder = gui.add_folder("Scoreboard")
@@ -147,6 +158,9 @@ class ControlPanel(StatusPanel):
         """Show the folders of one mode (BATCH or LINE); the playback folder serves both."""
         for folder in self.batch_folders:
             folder.visible = mode == BATCH
+        for m, button in self.mode_buttons.items():
+            button.color = ACTIVE_COLOR if m == mode else INACTIVE_COLOR
+            button.icon = viser.Icon.CHECK if m == mode else None
         self.line.set_visible(mode == LINE)
         self.set_markdown(self.mode_note, "mode", MODE_NOTES[mode])
 
@@ -200,9 +214,15 @@ class ControlPanel(StatusPanel):
     def show_time_range(self, t_end: float) -> None:
         self.time.max = round(max(t_end, 0.01), 2)
 
-    def show_time(self, t: float, t_end: float) -> None:
+    def show_time(self, t: float, t_end: float, *, playing: bool) -> None:
+        """The clock, and the playback button as the play state wants it (Pause while playing)."""
         set_value(self.time, round(t, 2))
-        self.set_markdown(self.clock, "clock", f"t = {t:.2f} s of {t_end:.2f} s")
+        state = "**playing**" if playing else "**paused**"
+        self.set_markdown(self.clock, "clock", f"{state} · t = {t:.2f} s of {t_end:.2f} s")
+        if playing != self._playing:
+            self._playing = playing
+            self.play_pause.label = PLAY_LABELS[playing]
+            self.play_pause.icon = viser.Icon.PLAYER_PAUSE if playing else viser.Icon.PLAYER_PLAY
 
     def show_history(self, history: tuple[float, ...]) -> None:
         if history:

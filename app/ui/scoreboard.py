@@ -18,6 +18,12 @@ def fmt_value(x: float) -> str:
     return f"{x:g}" if float(x).is_integer() else f"{x:.2f}"
 
 
+def md_cell(text: str) -> str:
+    """A scene's name (a material's, a robot's) as text in a markdown table cell: the page renders raw HTML in
+    markdown, and a `|` would end the cell."""
+    return html.escape(text).replace("|", "\\|")
+
+
 def rgb255(rgb: tuple[float, float, float]) -> tuple[int, int, int]:
     """A material's colour (0-1 per channel) as the cubes, bins and legend are drawn in it (0-255)."""
     return (round(255 * rgb[0]), round(255 * rgb[1]), round(255 * rgb[2]))
@@ -110,7 +116,7 @@ def scoreboard_markdown(
     ]
     for name, mat in scene.materials.items():
         cells = " | ".join(fmt_value(c.per_material[name]) for c in columns)
-        rows.append(f"| {name} ({fmt_value(mat.value)}) | {cells} |")
+        rows.append(f"| {md_cell(name)} ({fmt_value(mat.value)}) | {cells} |")
     rows.append("| **total** | " + " | ".join(f"**{fmt_value(c.total)}**" for c in columns) + " |")
     rows.append("| picks | " + " | ".join(f"{c.picks_done} / {c.picks_total}" for c in columns) + " |")
     rows.append("| final value | " + " | ".join(fmt_value(c.final_value) for c in columns) + " |")

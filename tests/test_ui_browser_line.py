@@ -27,16 +27,17 @@ pytestmark = [pytest.mark.browser, pytest.mark.slow]
 SIZES = ((1280, 800), (1600, 1000))
 
 # Every element of the line's dashboard (the docked panel holding the readout `p`: its tables, charts,
-# timeline and downloads) that pokes out of the panel, as "tag 'text': left-right px of the panel's
-# left-right", and its scroll area if it scrolls sideways: the dashboard must fit its width.
+# timeline and downloads) that pokes out of the panel's scroll area (its width less the scrollbar), as
+# "tag 'text': left-right px of the area's left-right", and the area if it scrolls sideways: the dashboard
+# must fit its width.
 OUTSIDE_JS = """(p) => {
   const panel = p.closest('[data-dock-leaf]'), view = panel.querySelector('[data-scrollarea-viewport]');
-  const box = panel.getBoundingClientRect();
+  const left = view.getBoundingClientRect().left, right = left + view.clientWidth;
   const out = [];
-  for (const e of panel.querySelectorAll('*')) {
+  for (const e of view.querySelectorAll('*')) {
     const r = e.getBoundingClientRect();
-    if (r.width > 0 && (r.left < box.left - 0.5 || r.right > box.right + 0.5))
-      out.push(`${e.tagName} '${e.textContent.slice(0, 30)}': ${r.left}-${r.right} of ${box.left}-${box.right}`);
+    if (r.width > 0 && (r.left < left - 0.5 || r.right > right + 0.5))
+      out.push(`${e.tagName} '${e.textContent.slice(0, 30)}': ${r.left}-${r.right} of ${left}-${right}`);
   }
   if (view.scrollWidth > view.clientWidth + 1) out.push(`scrolls: ${view.scrollWidth} > ${view.clientWidth}`);
   return out;

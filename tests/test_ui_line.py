@@ -721,9 +721,12 @@ def test_the_fitted_view_holds_a_four_robot_line_on_the_canvas(width: int, heigh
     cell = load_line_cell(replace(LINE2, models=("scara4",) * 4), scene_files())
     fov, aspect = 0.873, width / height
     points = line_landmarks(cell.scene)
-    eye, look = (np.array(v) for v in fit_view(cell.scene, cell.view_spheres, fov=fov, aspect=aspect))
+    fit = fit_view(cell.scene, cell.view_spheres, fov=fov, aspect=aspect, width_px=width)
+    eye, look = (np.array(v) for v in fit)
     xy = _project(eye, look, points, fov, aspect)
     assert np.abs(xy).max() <= 1  # the panels dock beside the canvas: all of it is the view's
+    # and 100 px free on the right, where the labels of the last robot's bins run (x in [-1, 1] spans `width`)
+    assert (1 - xy[:, 0].max()) * width / 2 >= 100 - 1e-6
     assert xy[:, 0].max() - xy[:, 0].min() > 1.0  # and fills the view: not a speck in the distance
     old = _project(*(np.array(v) for v in camera_view(cell.scene)), points, fov, aspect)
     assert np.abs(old).max() > 1  # the view before: part of the line out of sight
@@ -756,6 +759,7 @@ def line_page(planner, monkeypatch):
     sent: list[tuple[str, bytes]] = []
     monkeypatch.setattr(page.client, "send_file_download", lambda name, content, **_: sent.append((name, content)))
     page.sent = sent
+    page.tab = tab
     page.on_mode(LINE)
     page.session.when_idle().result(timeout=60)
     _wait(lambda: page.session.line_cell is not None)
@@ -814,13 +818,36 @@ def test_the_view_is_fitted_to_the_line_each_time_it_is_laid_out(line_page):
     cell = line_page.session.line_cell
     assert len(cell.scene.robots) == 4
     fov, aspect = camera.fov, camera.aspect  # as the tab reported them
-    eye, look = fit_view(cell.scene, cell.view_spheres, fov=fov, aspect=aspect)
+    eye, look = fit_view(cell.scene, cell.view_spheres, fov=fov, aspect=aspect, width_px=camera.image_width)
     assert np.allclose(camera.position, eye) and np.allclose(camera.look_at, look)
     xy = _project(np.asarray(camera.position), np.asarray(camera.look_at), line_landmarks(cell.scene), fov, aspect)
     assert np.abs(xy).max() <= 1  # every robot and the whole belt on the tab's canvas
     camera.position, camera.look_at = (5.0, 5.0, 5.0), (5.0, 5.0, 0.0)  # the person looks elsewhere
     line_page.on_fit_view()  # and presses Fit view
     assert np.allclose(camera.position, eye) and np.allclose(camera.look_at, look)
+
+
+def test_the_view_is_fitted_again_when_the_canvas_changes_shape_until_the_person_moves_it(line_page, monkeypatch):
+    import app.ui.app as page_module
+
+    camera, tab, cell = line_page.client.camera, line_page.tab, line_page.session.line_cell
+
+    def fitted(width: int, height: int) -> np.ndarray:
+        eye, _ = fit_view(cell.scene, cell.view_spheres, fov=camera.fov, aspect=width / height, width_px=width)
+        return np.array(eye)
+
+    assert np.allclose(camera.position, fitted(800, 600))  # the tab's first canvas
+    tab.send_camera(position=camera.position, look_at=camera.look_at, width=400, height=600)  # a panel docked
+    _wait(lambda: np.allclose(camera.position, fitted(400, 600)))
+    monkeypatch.setattr(page_module, "FIT_ECHO_S", 0.0)  # no report is taken for the view before a fit
+    tab.send_camera(position=(5.0, 5.0, 5.0), look_at=(5.0, 5.0, 0.0), width=400, height=600)  # the person moves
+    _wait(lambda: camera.image_width == 400 and np.allclose(camera.position, (5.0, 5.0, 5.0)))
+    tab.send_camera(position=(5.0, 5.0, 5.0), look_at=(5.0, 5.0, 0.0), width=800, height=600)  # then resizes
+    _wait(lambda: camera.image_width == 800)
+    time.sleep(0.3)
+    assert np.allclose(camera.position, (5.0, 5.0, 5.0))  # their view is left alone
+    line_page.on_fit_view()
+    assert np.allclose(camera.position, fitted(800, 600))
 
 
 @pytest.mark.slow

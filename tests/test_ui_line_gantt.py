@@ -1,5 +1,5 @@
 """The page's per-robot timeline (app/ui/line_gantt.py): its pixel columns against a brute-force reading of the
-intervals, its rows against a real run's report, and its cursor on the playback clock."""
+intervals, its rows against a real run's report, and its playhead on the playback clock."""
 
 from __future__ import annotations
 
@@ -12,7 +12,16 @@ from app.line.engine import run_line
 from app.line.report import KIND_COLOURS, line_report
 from app.line.timeline import KINDS
 from app.paths import SCENES_DIR
-from app.ui.line_gantt import GANTT_WIDTH_PX, LABEL_PX, RIGHT_PX, GanttRow, gantt_html, gantt_rows, pixel_runs
+from app.ui.line_gantt import (
+    GANTT_WIDTH_PX,
+    LABEL_PX,
+    RIGHT_PX,
+    GanttRow,
+    gantt_axis_html,
+    gantt_html,
+    gantt_rows,
+    pixel_runs,
+)
 from app.world.scene_file import load_scene
 
 COLUMNS = GANTT_WIDTH_PX - LABEL_PX - RIGHT_PX
@@ -79,7 +88,7 @@ def report():
 
 
 def test_the_rows_are_the_reports_robots_and_every_long_interval_shows_its_kind(report):
-    rows = gantt_rows(report)
+    rows = gantt_rows(report, report["sim_s"])
     assert [r.robot for r in rows] == [r["id"] for r in report["robots"]]
     px_s = report["sim_s"] / COLUMNS
     for row, robot in zip(rows, report["robots"], strict=True):
@@ -100,14 +109,26 @@ def test_the_rows_are_the_reports_robots_and_every_long_interval_shows_its_kind(
             assert abs(columns - share * COLUMNS) <= count + 1, (robot["id"], kind)
 
 
-def test_the_chart_draws_each_run_in_its_kinds_colour_and_its_cursor_at_the_playback_time(report):
-    rows = gantt_rows(report)
+def test_a_longer_span_leaves_the_rows_empty_after_the_runs_end(report):
+    """On the charts' axis, which a compared run may lengthen: the run's columns end at its share of it."""
+    span = 2 * float(report["sim_s"])
+    for row in gantt_rows(report, span):
+        last = max(first + n for _, first, n in row.runs)
+        assert last == pytest.approx(COLUMNS / 2, abs=1)
+
+
+def test_the_playhead_stands_at_the_playback_time_on_the_axis(report):
     span = float(report["sim_s"])
     for t in (0.0, span / 3, span, span + 5):
-        svg = gantt_html(rows, span, t)
-        (x,) = re.findall(r'class="sortcell-gantt-cursor" x1="([0-9.]+)"', svg)
-        assert float(x) == pytest.approx(LABEL_PX + min(t, span) / span * COLUMNS, abs=0.06)
-    svg = gantt_html(rows, span, 1.0)
+        (x,) = re.findall(
+            r'class="sortcell-gantt-cursor" data-x="([0-9.]+)" d="M ([0-9.]+) ', gantt_axis_html(span, t)
+        )
+        assert float(x[0]) == float(x[1]) == pytest.approx(LABEL_PX + min(t, span) / span * COLUMNS, abs=0.06)
+
+
+def test_the_chart_draws_each_run_in_its_kinds_colour(report):
+    rows = gantt_rows(report, report["sim_s"])
+    svg = gantt_html(rows)
     rects = re.findall(
         r'<rect x="(\d+)" y="(\d+)" width="(\d+)" height="\d+" fill="(#[0-9a-f]{6})"><title>([a-z-]+)<', svg
     )
@@ -121,5 +142,5 @@ def test_the_chart_draws_each_run_in_its_kinds_colour_and_its_cursor_at_the_play
 
 
 def test_a_robot_id_is_escaped_in_the_chart():
-    svg = gantt_html([GanttRow(robot="<r1>", runs=(("move", 0, 3),))], 10.0, 0.0)
+    svg = gantt_html([GanttRow(robot="<r1>", runs=(("move", 0, 3),))])
     assert "&lt;r1&gt;" in svg and "<r1>" not in svg

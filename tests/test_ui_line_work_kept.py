@@ -86,8 +86,12 @@ def test_choosing_a_comparison_runs_only_the_compared_run_and_keeps_the_first(ta
     assert engine_runs == [("coordinated", ("r1", "r2"), 1)] and first.other is None
     scene = build_line_scene(PLAIN, scene_files())
 
+    session, _ = tab
+    session.seek(4.0)
+    session.set_playing(False)  # the person paused to read t = 4 s
     versus = replace(PLAIN, compare="policy: independent")
     second, _ = press_run_line(tab, versus)
+    assert session.clock.t == 4.0 and not session.clock.playing  # the kept run stays where it was read
     assert engine_runs[1:] == [("independent", ("r1", "r2"), 1)]  # the compared run, and only it
     assert second.main.run is first.main.run and second.main is first.main
     assert second.playback is first.playback and second.zip_bytes is first.zip_bytes
@@ -115,8 +119,11 @@ def test_a_run_after_a_seed_change_is_a_new_run_of_that_seed_on_the_kept_line(ta
     first, _ = press_run_line(tab, PLAIN)
     line = session.line_cell
     assert line is not None
+    session.seek(4.0)
+    session.set_playing(False)
     reseeded = replace(PLAIN, seed=2)
     second, calls = press_run_line(tab, reseeded)
+    assert session.clock.t == 0.0 and session.clock.playing  # a new run plays from its start
     assert engine_runs == [("coordinated", ("r1", "r2"), 1), ("coordinated", ("r1", "r2"), 2)]
     assert second.main.run is not first.main.run and second.playback is not first.playback
     fresh = fresh_report(build_line_scene(PLAIN, scene_files()), reseeded, "coordinated")

@@ -35,7 +35,7 @@ from app.ui.controls import (
     scene_label,
 )
 from app.ui.line_board import NO_LINE_RUN, kpi_markdown
-from app.ui.line_view import DEFAULT_ASPECT, DEFAULT_FOV, fit_view
+from app.ui.line_view import DEFAULT_ASPECT, DEFAULT_FOV, DEFAULT_WIDTH_PX, fit_view
 from app.ui.line_work import (
     LineCell,
     LineOutcome,
@@ -586,12 +586,12 @@ class ClientPage:
         view and canvas (as it last reported them)."""
         camera = self.client.camera
         try:
-            fov, aspect = float(camera.fov), float(camera.aspect)
+            fov, aspect, width_px = float(camera.fov), float(camera.aspect), float(camera.image_width)
         except (AssertionError, ZeroDivisionError):  # the tab has not reported its camera yet
-            fov, aspect = DEFAULT_FOV, DEFAULT_ASPECT
-        if not (0.0 < fov < 3.0 and 0.2 < aspect < 10.0):
-            fov, aspect = DEFAULT_FOV, DEFAULT_ASPECT
-        eye, look = fit_view(cell.scene, cell.view_spheres, fov=fov, aspect=aspect)
+            fov, aspect, width_px = DEFAULT_FOV, DEFAULT_ASPECT, DEFAULT_WIDTH_PX
+        if not (0.0 < fov < 3.0 and 0.2 < aspect < 10.0 and width_px > 0):
+            fov, aspect, width_px = DEFAULT_FOV, DEFAULT_ASPECT, DEFAULT_WIDTH_PX
+        eye, look = fit_view(cell.scene, cell.view_spheres, fov=fov, aspect=aspect, width_px=width_px)
         camera.position, camera.look_at = eye, look
         self._fitted = (cell, eye, aspect, time.monotonic())
 

@@ -56,5 +56,10 @@ class HeadlessTab:
             msgspec.msgpack.encode({"type": "GuiUpdateMessage", "uuid": uuid, "updates": {"value": value}})
         )
 
+    def send_camera(self, *, position: object, look_at: object, width: int, height: int) -> None:
+        """What a browser reports when its camera moves or its canvas changes size (width x height px)."""
+        message = {**CAMERA, "position": [float(x) for x in position], "look_at": [float(x) for x in look_at]}  # type: ignore[attr-defined]
+        self.ws.send(msgspec.msgpack.encode({**message, "image_width": width, "image_height": height}))
+
     def close(self) -> None:
         self.ws.close()

@@ -1,10 +1,11 @@
-"""Each robot's timeline as a Gantt chart in the page: one row per robot of what its arm was doing, on the
-playback clock, with a cursor at the playback time.
+"""Each robot's timeline as a Gantt chart in the page: one row per robot of what its arm was doing, over the
+run, and under the rows a time axis with a playhead at the playback time.
 
 The chart is SVG in an HTML element, drawn from the line report's `robots[].timeline` (the kinds of
 app.line.timeline, the colours of the report's own Gantt figure). A long run has thousands of intervals
 while the chart is a few hundred pixels wide: each pixel column takes the kind that covers most of it, and
-equal neighbours are joined, so a row is at most one rectangle a pixel however long the run.
+equal neighbours are joined, so a row is at most one rectangle a pixel however long the run. The rows are sent
+once a run; only the small axis follows the playback.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ from app.line.timeline import KINDS
 GANTT_WIDTH_PX = 440  # the chart's own width (it scales to its element's width)
 LABEL_PX = 36  # the robot ids' column, left of the rows
 RIGHT_PX = 14  # free right of the rows, for the last tick's label
-ROW_PX, ROW_GAP_PX, AXIS_PX = 18, 6, 22
+ROW_PX, ROW_GAP_PX, AXIS_PX = 18, 6, 26
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -59,12 +60,12 @@ def pixel_runs(timeline: Sequence[Mapping[str, Any]], span_s: float, columns: in
     return runs
 
 
-def gantt_rows(report: Mapping[str, Any]) -> list[GanttRow]:
-    """The report's robots, upstream first, each as its row of pixel runs over the run's `sim_s`."""
+def gantt_rows(report: Mapping[str, Any], span_s: float) -> list[GanttRow]:
+    """The report's robots, upstream first, each as its row of pixel runs over [0, span_s] (the charts' span:
+    a compared run may end after this one)."""
     columns = GANTT_WIDTH_PX - LABEL_PX - RIGHT_PX
     return [
-        GanttRow(robot=r["id"], runs=tuple(pixel_runs(r["timeline"], float(report["sim_s"]), columns)))
-        for r in report["robots"]
+        GanttRow(robot=r["id"], runs=tuple(pixel_runs(r["timeline"], span_s, columns))) for r in report["robots"]
     ]
 
 
@@ -77,50 +78,55 @@ def _ticks(span_s: float) -> list[float]:
     return [k * step for k in range(int(span_s / step + 1e-9) + 1)]
 
 
-def gantt_html(rows: Sequence[GanttRow], span_s: float, t: float) -> str:
-    """The rows as SVG with the kinds' legend, a time axis in s and a cursor at playback time t."""
-    columns = GANTT_WIDTH_PX - LABEL_PX - RIGHT_PX
-    height = len(rows) * (ROW_PX + ROW_GAP_PX) + AXIS_PX
-    scale = columns / span_s if span_s > 0 else 0.0
-    parts = [
-        f'<svg class="sortcell-gantt" viewBox="0 0 {GANTT_WIDTH_PX} {height}" width="100%" '
-        f'preserveAspectRatio="xMinYMin meet" style="font: 11px sans-serif" role="img" '
-        f'aria-label="what each robot did, over the run">'
-    ]
+def _svg(height: float, body: list[str], label: str) -> str:
+    return (
+        f'<svg viewBox="0 0 {GANTT_WIDTH_PX} {height}" width="100%" preserveAspectRatio="xMinYMin meet" '
+        f'style="display:block;font:11px sans-serif" role="img" aria-label="{label}">{"".join(body)}</svg>'
+    )
+
+
+def gantt_html(rows: Sequence[GanttRow]) -> str:
+    """The chart's title, the kinds' legend and the rows as SVG: drawn once a run (the playback moves only the
+    axis's playhead, `gantt_axis_html`)."""
+    body = []
     for k, row in enumerate(rows):
         y = k * (ROW_PX + ROW_GAP_PX)
-        parts.append(
-            f'<text x="0" y="{y + ROW_PX * 0.72:.1f}" fill="#333">{html.escape(row.robot)}</text>'
-        )  # fmt: skip
+        body.append(f'<text x="0" y="{y + ROW_PX * 0.72:.1f}" fill="#333">{html.escape(row.robot)}</text>')
         for kind, first, n in row.runs:
-            parts.append(
+            body.append(
                 f'<rect x="{LABEL_PX + first}" y="{y}" width="{n}" height="{ROW_PX}" '
                 f'fill="{KIND_COLOURS[kind]}"><title>{kind}</title></rect>'
             )
-    axis_y = len(rows) * (ROW_PX + ROW_GAP_PX)
-    for tick in _ticks(span_s):
-        x = LABEL_PX + tick * scale
-        parts.append(f'<line x1="{x:.1f}" x2="{x:.1f}" y1="{axis_y - 4}" y2="{axis_y}" stroke="#666"/>')
-        anchor = "start" if tick == 0 else "middle"
-        parts.append(
-            f'<text x="{x:.1f}" y="{axis_y + 12}" text-anchor="{anchor}" fill="#333">{tick:g}</text>'
-        )  # fmt: skip
-    parts.append(f'<text x="{GANTT_WIDTH_PX}" y="{axis_y + 21}" text-anchor="end" fill="#555">t (s)</text>')
-    cursor = LABEL_PX + min(max(t, 0.0), span_s) * scale
-    parts.append(
-        f'<line class="sortcell-gantt-cursor" x1="{cursor:.1f}" x2="{cursor:.1f}" y1="0" y2="{axis_y}" '
-        f'stroke="#000" stroke-width="1.5"/>'
-    )
-    parts.append("</svg>")
     legend = "".join(
         f'<span style="white-space:nowrap;margin-right:0.8em"><span style="display:inline-block;width:0.8em;'
         f"height:0.8em;margin-right:0.3em;vertical-align:-0.05em;background:{colour};"
         f'border:1px solid rgba(0,0,0,0.3)"></span>{kind}</span> '
         for kind, colour in KIND_COLOURS.items()
     )
-    title = "<div style='font-weight:600;font-size:0.875rem'>What each robot did (timeline)</div>"
-    legend = f"<div style='font-size:0.75rem'>{legend}</div>"
-    return f"<div class='sortcell-gantt-chart'>{title}{''.join(parts)}{legend}</div>"
+    height = len(rows) * (ROW_PX + ROW_GAP_PX) - ROW_GAP_PX
+    return (
+        "<div class='sortcell-gantt-chart'>"
+        f"<div style='font-size:0.75rem;margin-bottom:0.3em'>{legend}</div>"
+        f"<div class='sortcell-gantt'>{_svg(height, body, 'what each robot did, over the run')}</div></div>"
+    )
 
 
-__all__ = ["GANTT_WIDTH_PX", "GanttRow", "gantt_html", "gantt_rows", "pixel_runs"]
+def gantt_axis_html(span_s: float, t: float) -> str:
+    """The rows' time axis in s, under them, with a playhead at playback time t: small, so that it can follow
+    the playback several times a second."""
+    columns = GANTT_WIDTH_PX - LABEL_PX - RIGHT_PX
+    scale = columns / span_s if span_s > 0 else 0.0
+    body = [f'<line x1="{LABEL_PX}" x2="{LABEL_PX + columns}" y1="1" y2="1" stroke="#666"/>']
+    for tick in _ticks(span_s):
+        x = LABEL_PX + tick * scale
+        body.append(f'<line x1="{x:.1f}" x2="{x:.1f}" y1="1" y2="5" stroke="#666"/>')
+        anchor = "start" if tick == 0 else "middle"
+        body.append(f'<text x="{x:.1f}" y="21" text-anchor="{anchor}" fill="#333">{tick:g}</text>')
+    body.append('<text x="0" y="21" fill="#555">t (s)</text>')
+    cursor = LABEL_PX + min(max(t, 0.0), span_s) * scale
+    playhead = f"M {cursor:.1f} 0 l -5 9 l 10 0 z"  # a triangle pointing up at the rows
+    body.append(f'<path class="sortcell-gantt-cursor" data-x="{cursor:.1f}" d="{playhead}" fill="#000"/>')
+    return f"<div class='sortcell-gantt-axis'>{_svg(AXIS_PX, body, 'the playback time on the run')}</div>"
+
+
+__all__ = ["GANTT_WIDTH_PX", "GanttRow", "gantt_axis_html", "gantt_html", "gantt_rows", "pixel_runs"]

@@ -36,7 +36,7 @@ from app.ui.controls import (
     mix_label,
 )
 from app.ui.line_board import NO_LINE_RUN
-from app.ui.line_gantt import GanttRow, gantt_html, gantt_rows
+from app.ui.line_gantt import GANTT_WIDTH_PX, gantt_axis_html, gantt_html, gantt_rows
 from app.ui.line_work import LineOutcome
 from app.ui.widgets import StatusPanel, number_text, set_value
 from app.world.motion import MOTIONS
@@ -47,7 +47,7 @@ ROBOT_COLORS = ("#9467bd", "#8c564b", "#e377c2", "#7f7f7f")  # r1..r4 in the cur
 LINE_COLOR = "#222222"  # the line's total; the compared run's is the same, dashed
 COMPARED_DASH = [6, 4]
 PLOT_MIN_INTERVAL_S = 0.25  # wall s between two updates of the curves while playing
-DASHBOARD_WIDTH_PX = 480  # the dashboard docked left of the view (a person can drag it wider)
+DASHBOARD_WIDTH_PX = 400  # the dashboard docked left of the view: at 1280 px the view keeps 43 % (drag to widen)
 CHART_ASPECT = 1.6  # width / height of a chart in the dashboard
 
 
@@ -123,7 +123,8 @@ class LinePanel(StatusPanel):
         self._mix_callbacks: list[Callable[[Any], None]] = []
         self._same_layouts: set[str] = set()  # line scenes whose robots are the line's own
         self.plots: dict[str, viser.GuiUplotHandle] = {}
-        self._gantt: tuple[list[GanttRow], float] | None = None  # the run's rows and span, once it ran
+        self._span_s = 0.0  # the charts' and the timeline's time axis: [0, the later run's end]
+        self._playhead: tuple[int, float] = (-1, 0.0)  # the timeline's playhead: pixel column, wall time shown
         self._x = np.zeros(0)  # s: the charts' clock
         self._columns: dict[str, list[np.ndarray]] = {}  # chart -> its curves on that clock
         self._shown: dict[str, str] = {}
@@ -137,7 +138,10 @@ class LinePanel(StatusPanel):
         with self.dashboard.add_tab("Line dashboard", viser.Icon.DASHBOARD):
             self.kpis = gui.add_markdown(NO_LINE_RUN)
             self.charts = gui.add_folder("KPIs over time", visible=False)  # shown with a run's charts
-            self.timeline = gui.add_html("")
+            self.timeline_folder = gui.add_folder("What each robot did", visible=False)  # shown with a run
+            with self.timeline_folder:
+                self.timeline = gui.add_html("")
+                self.timeline_axis = gui.add_html("")
             self.download_folder = gui.add_folder("Line downloads")
             with self.download_folder:
                 self.download_report = gui.add_button(
@@ -265,9 +269,9 @@ class LinePanel(StatusPanel):
             plot.remove()
         self.plots = {}
         self._plotted_n, self._plotted_at = -1, 0.0
-        self._gantt = None
-        self.timeline.content = ""
-        self.charts.visible = False
+        self.timeline.content = self.timeline_axis.content = ""
+        self.charts.visible = self.timeline_folder.visible = False
+        self._playhead = (-1, 0.0)
 
     def show_outcome(self, outcome: LineOutcome) -> None:
         """Rebuild the curves for this run's robots and the run compared with (drawn from t = 0 on), and its
@@ -278,6 +282,7 @@ class LinePanel(StatusPanel):
         materials = outcome.cell.scene.materials
         # One clock for both runs: every point of each; a run is read at its last point (NaN once it ended).
         x = self._x = np.unique(np.concatenate([main.t, other.t])) if other is not None else main.t
+        self._span_s = float(x[-1]) if len(x) else float(outcome.main.report["sim_s"])
         self._columns = {}
         for key in ("value_per_min", "picks_per_min"):
             cols = [on_clock(main.t, getattr(main, key)[r], x) for r in main.value]
@@ -292,7 +297,7 @@ class LinePanel(StatusPanel):
             cols += [100 * on_clock(other.t, other.recovery_per_material[m], x) for m in per_material
                      if m in other.recovery_per_material]  # fmt: skip
         self._columns["recovery"] = cols
-        compared = f"compared: {other.label}" if other is not None else ""
+        compared = f"compared (dashed): {other.label}" if other is not None else ""
         rates = (
             ("value_per_min", f"value per minute ({unit}/min)", f"{unit}/min"),
             ("picks_per_min", "picks per minute (picks/min)", "picks/min"),
@@ -322,16 +327,16 @@ class LinePanel(StatusPanel):
             self.plots["recovery"] = self._chart(
                 series, "recovery: value sorted of value decided (%)", "recovery (%)", y_range=(0.0, 105.0)
             )
-        self.charts.visible = True
-        report = outcome.main.report
-        self._gantt = (gantt_rows(report), float(report["sim_s"]))
+        self.charts.visible = self.timeline_folder.visible = True
+        self.timeline.content = gantt_html(gantt_rows(outcome.main.report, self._span_s))
 
     def _chart(
         self, series: list[Any], title: str, y_label: str, *, y_range: tuple[float, float] | None = None
     ) -> viser.GuiUplotHandle:
-        """A chart of the dashboard, on the run's clock in s (`y_range`: fixed, a little above a top value so
-        that a curve along it is not cut)."""
-        scales: dict[str, Any] = {"x": {"time": False}}
+        """A chart of the dashboard on the runs' time axis in s, fixed from the start so that the curves grow
+        along it (`y_range`: fixed too, a little above a top value so that a curve along it is not cut); the
+        legend lists the series without the values under the pointer."""
+        scales: dict[str, Any] = {"x": {"time": False, "auto": False, "range": [0.0, self._span_s]}}
         if y_range is not None:
             scales["y"] = {"auto": False, "range": list(y_range)}
         return self.client.gui.add_uplot(
@@ -341,13 +346,15 @@ class LinePanel(StatusPanel):
             scales=scales,
             axes=({"label": "t (s)"}, {"label": y_label, "size": 56}),
             aspect=CHART_ASPECT,
+            legend={"live": False},
         )
 
     def show_curves(self, outcome: LineOutcome, t: float) -> None:
         """The curves up to playback time t (only when a new point has come into view) and the timeline's
-        cursor at t; at the playback's end, all of both runs (the compared run may end later)."""
+        playhead at t; at the playback's end, all of both runs (the compared run may end later)."""
         if not self.plots:
             return
+        self._show_playhead(t)
         x = self._x
         end = t >= outcome.playback.t_end - 1e-9
         n = len(x) if end else int(np.searchsorted(x, t + 1e-9, side="right"))
@@ -363,6 +370,14 @@ class LinePanel(StatusPanel):
                 self.plots[key].data = tuple(np.array([np.nan if k else 0.0]) for k in range(len(cols) + 1))
             else:
                 self.plots[key].data = (x[:n], *(c[:n] for c in cols))
-        if self._gantt is not None:
-            rows, span = self._gantt
-            self.timeline.content = gantt_html(rows, span, t)
+
+    def _show_playhead(self, t: float) -> None:
+        """The timeline's playhead at t, when it has moved a pixel column (a few times a second while playing)."""
+        span = self._span_s
+        column = round(min(max(t, 0.0), span) / span * GANTT_WIDTH_PX) if span > 0 else 0
+        shown, at = self._playhead
+        now = time.monotonic()
+        if column == shown or (shown >= 0 and abs(column - shown) < 8 and now - at < PLOT_MIN_INTERVAL_S):
+            return
+        self._playhead = (column, now)
+        self.timeline_axis.content = gantt_axis_html(span, t)

@@ -14,7 +14,9 @@ from app.world.scene import Scene
 
 VIEW_ELEVATION = math.radians(50.0)  # the view looks down at the line from the robots' side of the belt
 VIEW_MARGIN = 0.05  # of each half of the canvas left free at its edges
+LABEL_PX = 100  # px free right of the line: the 3D labels (a bin's "plastic (1)") run right of their anchor
 DEFAULT_FOV, DEFAULT_ASPECT = 0.873, 1.6  # rad, width / height: for a tab that has not reported its own
+DEFAULT_WIDTH_PX = 800.0  # the canvas's width, likewise
 
 
 def line_view_spheres(scene: Scene) -> tuple[np.ndarray, np.ndarray]:
@@ -55,24 +57,32 @@ def view_axes(scene: Scene) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return right, np.cross(right, forward), forward
 
 
-def view_window(fov: float, aspect: float) -> tuple[float, float, float, float]:
+def view_window(fov: float, aspect: float, width_px: float | None = None) -> tuple[float, float, float, float]:
     """(x_lo, x_hi, y_lo, y_hi): the slopes (x / z, y / z in camera axes) of the edges of the part of the
-    canvas a fitted view fills: all of it but VIEW_MARGIN at each edge."""
+    canvas a fitted view fills: all of it but VIEW_MARGIN at each edge and, on a canvas `width_px` wide,
+    LABEL_PX more on the right (at most a third of the canvas)."""
     ty = math.tan(fov / 2)
     tx = ty * aspect
+    right = VIEW_MARGIN if width_px is None else min(VIEW_MARGIN + 2 * LABEL_PX / width_px, 2 / 3)
     return (
         -tx * (1 - VIEW_MARGIN),
-        tx * (1 - VIEW_MARGIN),
+        tx * (1 - right),
         -ty * (1 - VIEW_MARGIN),
         ty * (1 - VIEW_MARGIN),
     )
 
 
 def fit_view(
-    scene: Scene, spheres: tuple[np.ndarray, np.ndarray], *, fov: float, aspect: float
+    scene: Scene,
+    spheres: tuple[np.ndarray, np.ndarray],
+    *,
+    fov: float,
+    aspect: float,
+    width_px: float | None = None,
 ) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
     """Camera position and look-at point (m) that hold every sphere in the view (view_axes) inside
-    view_window (`fov`: the vertical field of view, rad; `aspect`: the canvas's width / height).
+    view_window (`fov`: the vertical field of view, rad; `aspect`: the canvas's width / height; `width_px`:
+    its width, for the labels' room).
 
     Each edge of the window is a plane through the camera; a sphere at X of radius r is inside the edge of
     slope t on axis k when (X_k - a_k) <= t (X_c - c) - r sqrt(1 + t^2) (the far edge; the near one
@@ -81,7 +91,7 @@ def fit_view(
     centres, radii = spheres
     axes = view_axes(scene)
     X = np.stack([centres @ v for v in axes], axis=1)  # (N, 3): right, up, forward
-    x_lo, x_hi, y_lo, y_hi = view_window(fov, aspect)
+    x_lo, x_hi, y_lo, y_hi = view_window(fov, aspect, width_px)
 
     def bounds(k: int, lo: float, hi: float) -> tuple[float, float, float]:
         """On axis k: the nearest c (along forward) both edges allow, and the terms A_hi, A_lo of the

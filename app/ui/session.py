@@ -577,7 +577,8 @@ class Session:
             raise Cancelled()
         with self._lock:
             self.line_outcome = outcome
-            self._restart_clock(LINE, playing=True)
+            if not outcome.main_kept:  # a new run plays from its start; a kept one stays where it was read
+                self._restart_clock(LINE, playing=True)
         self._tell("show_line_outcome", outcome)
         self._tell("show_status", outcome_status(outcome), 1.0)
 

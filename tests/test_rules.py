@@ -283,3 +283,115 @@ def test_pass_through_hands_down_by_what_each_upstream_robot_can_meet_from_its_o
         met and set(ids) - met and met != {home.cubes[p.cube].id for p in home.decode(arrival_order(home)).picks}
     )
     assert handed_down(1, now) == [c for c in ids if c not in met]
+
+
+def test_pass_through_hands_down_past_a_robot_that_is_done_to_the_ones_after_it():
+    """line-3, asked for its most downstream robot r3: an upstream r1 that is done keeps nothing, yet the robot
+    after it, r2, still keeps what its own first-in-first-out plan meets, so r3 gets only the rest. With r1 at
+    work too, r1 keeps its part first and r2 plans on what r1 passed down."""
+    from types import SimpleNamespace
+
+    from app.line.policy import Turn
+    from app.planning.heuristics import arrival_order
+    from app.planning.problem import Problem, Start
+
+    scene = load_scene(SCENES_DIR / "line-3.json")
+    assert [r.id for r in scene.robots] == ["r1", "r2", "r3"]  # x = 0, 0.7, 1.3 m: scene order is upstream first
+    fed = stream(scene, seed=3, count=10, grid_dt=0.01)
+    problems = [Problem(scene.for_robot(r.id), cubes=fed, drop_size=scene.max_cube_size) for r in scene.robots]
+    ids = [c.id for c in fed]
+    now = 2.0
+    policy = make_policy("pass-through", scene, "ga")
+
+    def handed_down(r1_done):
+        r1, r2, r3 = (
+            SimpleNamespace(n=n, problem=problems[n], source=HOME, t_free=now, done=n == 0 and r1_done)
+            for n in range(3)
+        )
+        turn = Turn(robot=r3, robots=[r1, r2, r3], t=now, cubes=ids, known=ids, set_aside=set(), seed=0)
+        return list(policy.mine(turn))
+
+    def met(n, cube_ids):
+        """What robot n's first-in-first-out plan from home, free now, meets of `cube_ids`."""
+        view = problems[n].view(cube_ids, start=Start(source=HOME, t_free=now))
+        return {view.cubes[p.cube].id for p in view.decode(arrival_order(view)).picks}
+
+    by_r2 = met(1, ids)
+    assert by_r2 and set(ids) - by_r2
+    assert handed_down(r1_done=True) == [c for c in ids if c not in by_r2]  # not every cube: r2 kept its part
+    after_r1 = [c for c in ids if c not in met(0, ids)]
+    after_r2 = [c for c in after_r1 if c not in met(1, after_r1)]
+    assert handed_down(r1_done=False) == after_r2 != [c for c in ids if c not in by_r2]
+
+
+@pytest.mark.parametrize(
+    ("data", "shares", "owners"),
+    [
+        # 49.6 m - 100 a1 against 50.4 m - 100 a2: 49.6 < 50.4, so r2 first; then 99.2 > 0.8, r1; then
+        # 48.8 < 51.2, r2; ... (whole percent points would make the first a tie, 50 = 50, and give it to r1)
+        (LINE2, {"r1": 49.6, "r2": 50.4}, [1, 0, 1, 0, 1, 0]),
+        # m = 1: 33.3, 33.3, 33.4: r3; m = 2: 66.6, 66.6, -33.2: a tie, r1; m = 3: -0.1, 99.9, 0.2: r2; m = 4:
+        # 33.2, 33.2, 33.6: r3; and so on (whole points: 33, 33, 33 at m = 1, a tie, r1)
+        (LINE3, {"r1": 33.3, "r2": 33.3, "r3": 33.4}, [2, 0, 1, 2, 0, 1, 2, 0, 1]),
+    ],
+)
+def test_share_weighs_deficits_to_fractions_of_a_percent_point(data, shares, owners):
+    scene = scene_from_dict(copy.deepcopy(data) | {"shares": shares}, source="share")
+    policy = make_policy("share", scene, "ga")
+    cubes = stream(scene, seed=2, count=len(owners))
+    for c in cubes:
+        policy.seen(c)
+    robots = range(len(shares))
+    assert [[k for k in robots if policy.may_take(k, c)] for c in cubes] == [[k] for k in owners]
+
+
+def test_value_first_counts_a_cube_whose_window_opens_now_as_within_reach_and_every_other_once():
+    """r1 of line-2 on 8 fed cubes (seed 3), free at home when f5's pickable window opens (2.88 s). Windows
+    open at f1 1.8, f2 2.58, f3 2.86, f5 2.88 s (within reach: f5, wood, worth 2, then the plastic f1, f2, f3,
+    worth 1, in arrival order) and f4 3.06, f6 3.5, f7 3.86, f8 3.92 s (still to come, in arrival order: f4,
+    f6, f7, f8). Every cube is in the order once, f1 too although its window is still open."""
+    from types import SimpleNamespace
+
+    from app.line.policy import Turn
+    from app.planning.problem import Problem, Start
+
+    scene = load_scene(SCENES_DIR / "line-2.json")
+    fed = stream(scene, seed=3, count=8, grid_dt=0.01)
+    problem = Problem(scene.for_robot("r1"), cubes=fed, drop_size=scene.max_cube_size)
+    ids = [c.id for c in fed]
+    assert ids == [f"f{j}" for j in range(1, 9)]  # arrival order too: f1 the most downstream
+    at_zero = problem.view(ids, start=Start(source=HOME, t_free=0.0))
+    now = at_zero.pickable_interval(4)[0]  # f5's window opens: exactly then
+    assert now == pytest.approx(2.88)
+    view = at_zero.restarted(Start(source=HOME, t_free=now))
+    policy = make_policy("value-first", scene, "ga")
+    order = policy.order(view)
+    assert [ids[i] for i in order] == ["f5", "f1", "f2", "f3", "f4", "f6", "f7", "f8"]
+    me = SimpleNamespace(n=0, problem=problem, source=HOME, t_free=now, done=False)
+    turn = Turn(robot=me, robots=[me], t=now, cubes=ids, known=ids, set_aside=set(), seed=0)
+    decision = policy.decide(turn)
+    assert decision.pick is not None and decision.view.cubes[decision.pick.cube].id == "f5"
+
+
+@pytest.mark.parametrize(
+    ("data", "cases"),
+    [
+        # line-2: lanes [-0.05, 0) r1's and [0, 0.05] r2's; the centre line is the edge between them
+        (LINE2, [(-0.05, "r1"), (-0.025, "r1"), (0.0, "r2"), (0.025, "r2"), (0.05, "r2")]),
+        # line-3: r3's, r1's, r2's lanes from the right; each inner edge, as a scene file writes it, is the
+        # right edge of the lane to its left
+        (LINE3, [(-0.05, "r3"), (-0.05 + W3, "r1"), (0.0, "r1"), (0.05 - W3, "r2"), (0.05, "r2")]),
+    ],
+)
+def test_lanes_give_a_cube_on_the_edge_between_two_lanes_to_the_lane_on_its_left(data, cases):
+    """A lane holds its right edge and not its left: a cube whose centre lies on the edge between two lanes
+    is the robot's whose lane is to the left (looking downstream, +y on these belts)."""
+    from app.world.scene import Cube
+
+    scene = scene_from_dict(copy.deepcopy(data), source="lanes")
+    policy = make_policy("lanes", scene, "ga")
+    start = data["conveyor"]["start_xyz"]
+    ids = scene.robot_ids
+    for across, rid in cases:
+        cube = Cube(id="c", material="metal", xyz=np.array([start[0], start[1] + across, 0.0325]), size=0.025)
+        assert [r for k, r in enumerate(ids) if policy.may_take(k, cube)] == [rid], across

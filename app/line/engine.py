@@ -65,7 +65,7 @@ LineProgress = Callable[[int, int, float], None]
 
 # Why a cube was lost (CubeOutcome.lost_because; docs/line.md, "Why a cube was lost"). `never-seen` comes from a
 # blind camera and `robot-stopped` from a robot stop (the scene's faults: app.line.faults); `not-worth-it` and
-# `failed-grip` come with the camera's and the gripper's errors: never produced today.
+# `failed-grip` come with the camera's and the gripper's errors (`camera.detection`, `grip.success`).
 LOSS_REASONS = (
     "never-seen",
     "out-of-reach",

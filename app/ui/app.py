@@ -230,6 +230,7 @@ class ClientPage:
         running: tuple[Any, ...] = (
             line.duration,
             line.seed,
+            line.seeds,
             line.planner,
             line.compare,
             line.hindsight,
@@ -453,7 +454,9 @@ class ClientPage:
                 line = self.session.line_outcome
                 if line is not None:
                     other = line.other
-                    self.panel.line.set_markdown(self.panel.line.kpis, "kpis", kpi_markdown(line.main, other, t))
+                    self.panel.line.set_markdown(
+                        self.panel.line.kpis, "kpis", kpi_markdown(line.main, other, t, line.seeds_steady)
+                    )
                     self.panel.line.show_curves(line, t)
                 return
             outcome = self.session.outcome

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 import re
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -18,6 +18,7 @@ BATCH, LINE = "batch", "line"  # a tab's two modes: one batch cell, or a sorting
 # Ranges the page accepts. The library accepts more (population up to 100 000), but a plan the page
 # starts should finish in seconds; the command line is the place for very long runs.
 SEED_RANGE = (0, 2**31 - 1)
+SEEDS_RANGE = (1, 10)  # the line's stream seeds run at once for the steady figures' intervals
 CUBES_RANGE = (1, 60)  # beyond, a plan takes seconds and the exact optimum is out of reach
 SPEED_RANGE = (0.001, 0.5)  # m/s
 POPULATION_RANGE = (2, 5000)
@@ -223,6 +224,7 @@ class LineSettings:
     motion: str | None  # None: each robot's own profile
     compare: str  # NO_COMPARISON, "policy: P", "robots: N" or "layout: F"
     hindsight: bool
+    seeds: int = 1  # stream seeds seed, seed + 1, ...: the steady figures over them, with intervals
 
 
 def mix_label(material: str) -> str:
@@ -281,6 +283,7 @@ def parse_line_settings(
     motion: Any,
     compare: Any,
     hindsight: Any,
+    seeds: Any = "1",
     scenes: list[str],
     robots: list[str],
     materials: list[str],
@@ -300,7 +303,7 @@ def parse_line_settings(
     if versus not in choices:
         raise InputError(f"Compare with: {versus} needs more robots than the line's {n}")
     motion_name = parse_choice("Motion", motion, [OWN_MOTION, *motions])
-    return LineSettings(
+    settings = LineSettings(
         scene=name,
         models=chosen,
         speed=parse_float("Line belt speed", speed, *LINE_SPEED_RANGE, unit="m/s"),
@@ -315,3 +318,9 @@ def parse_line_settings(
         compare=versus,
         hindsight=bool(hindsight),
     )
+    n_seeds = parse_int("Seeds", seeds, *SEEDS_RANGE)
+    if settings.seed + n_seeds - 1 > SEED_RANGE[1]:
+        raise InputError(
+            f"Seeds: {n_seeds} seeds from {settings.seed} go past the last stream seed, {SEED_RANGE[1]}"
+        )
+    return replace(settings, seeds=n_seeds)

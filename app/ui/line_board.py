@@ -3,7 +3,11 @@
 from __future__ import annotations
 
 import math
+import statistics
+from collections.abc import Mapping, Sequence
+from typing import Any
 
+from app.io.stats import ci95
 from app.line.curves import KpiCurves, upto
 from app.ui.line_work import LineRunView
 from app.ui.scoreboard import fmt_value, md_cell, rgb255
@@ -40,13 +44,17 @@ def swatch(material: str, mat: Material) -> str:
     return square + md_cell(material)
 
 
-def kpi_markdown(main: LineRunView, other: LineRunView | None, t: float) -> str:
+SeedsSteady = Sequence[tuple[int, Mapping[str, Any] | None]]  # (stream seed, its report's `steady`)
+
+
+def kpi_markdown(main: LineRunView, other: LineRunView | None, t: float, seeds: SeedsSteady = ()) -> str:
     """The readout at t: first the whole run's figures (run_lines: value per hour, utilisation and purity,
     what was lost and why; the bins' net value when anything was missorted), then the run's value beside the
     hindsight bound and the compared run, then tables narrow enough for the dashboard: the line, each robot
     and the compared run's line (sorted, value, share; picks and value per minute over the last minute),
     and recovery per material and in total (the line's: a cube is lost by the line, not by one robot)
-    beside the compared run's."""
+    beside the compared run's. `seeds`: the steady figures of several stream seeds (the main run's first),
+    whose means and 95 % intervals lead the readout."""
     c = main.curves
     k = _at(c, t)
     k_other = _at(other.curves, t) if other is not None else None
@@ -105,6 +113,8 @@ def kpi_markdown(main: LineRunView, other: LineRunView | None, t: float) -> str:
     if other is not None:
         head += f" · compared: {other.label}, value {fmt_value(other.run.value)}"
     blocks = run_lines(main, other)
+    if len(seeds) > 1:  # the seeds' figures first; the run on show is the first seed's
+        blocks = [seeds_line(seeds, main.report["value_unit"]), f"Seed {seeds[0][0]}: {blocks[0]}", *blocks[1:]]
     bins = _bins_line(main, other)
     if bins:
         blocks.append(bins)
@@ -119,6 +129,38 @@ def _unit(unit: str, x: float) -> str:
 
 def _per_h(x: float) -> str:
     return f"{x:,.0f}" if abs(x) >= 100 else f"{x:,.3g}"
+
+
+def mean_interval(xs: Sequence[float]) -> tuple[float, float | None]:
+    """The mean of `xs` and the half-width of its 95 % Student-t interval (None below two values), as
+    `sortcell line --seeds` gives them."""
+    return statistics.fmean(xs), ci95(xs)
+
+
+def seeds_line(seeds: SeedsSteady, unit: str) -> str:
+    """The steady figures over several stream seeds: each one's mean [95 % interval], over the seeds whose run
+    had a steady window (a feed too short to reach the last robot has none)."""
+    first, last = seeds[0][0], seeds[-1][0]
+    done = [st for _, st in seeds if st is not None]
+    span = f"over {len(seeds)} stream seeds ({first}–{last})"
+    if not done:
+        return f"**Value per hour over the seeds**: none {span} (no run's feed reached the last robot)"
+
+    def figure(key: str, share: bool) -> str:
+        xs = [float(st[key]) for st in done if st.get(key) is not None]
+        if not xs:
+            return "—"
+        mean, half = mean_interval(xs)
+        show = (lambda x: f"{100 * x:.1f} %") if share else _per_h
+        return show(mean) + ("" if half is None else f" [{show(mean - half)} – {show(mean + half)}]")
+
+    text = (
+        f"**Value per hour {figure('value_per_h', False)}** {unit}/h {span}, steady, mean [95 % interval]: "
+        f"{figure('picks_per_h', False)} picks/h, recovery {figure('recovery', True)}"
+    )
+    if len(done) < len(seeds):
+        text += f" ({len(seeds) - len(done)} seeds without a steady window left out)"
+    return text
 
 
 def run_lines(main: LineRunView, other: LineRunView | None) -> list[str]:

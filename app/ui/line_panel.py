@@ -30,6 +30,7 @@ from app.ui.controls import (
     OWN_MOTION,
     ROBOTS_RANGE,
     SEED_RANGE,
+    SEEDS_RANGE,
     accepted_number,
     accepted_whole,
     comparison_choices,
@@ -90,6 +91,10 @@ class LinePanel(StatusPanel):
             )
             self.duration = number_box("Duration (s)", DEFAULT_DURATION_S, accepted_number(*DURATION_RANGE, "s"))
             self.seed = number_box("Stream seed", 1, accepted_whole(*SEED_RANGE))
+            self.seeds = number_box(
+                "Seeds", 1, f"{accepted_whole(*SEEDS_RANGE)}: the streams from Stream seed on, for the steady "
+                "figures' 95 % intervals; the first one plays",
+            )  # fmt: skip
             self.policy = gui.add_dropdown("Policy", list(POLICIES), initial_value=DEFAULT_POLICY)
             self.planner = gui.add_dropdown("Line planner", list(PLANNER_NAMES), initial_value=DEFAULT_PLANNER)
             self.motion = gui.add_dropdown("Motion", [OWN_MOTION, *MOTIONS], initial_value=OWN_MOTION)
@@ -171,6 +176,7 @@ class LinePanel(StatusPanel):
             "camera_at_m": self.camera.value,
             "duration_s": self.duration.value,
             "seed": self.seed.value,
+            "seeds": self.seeds.value,
             "policy": self.policy.value,
             "planner": self.planner.value,
             "motion": self.motion.value,

@@ -208,10 +208,13 @@ def scene_json_bytes(scene: Scene) -> bytes:
 
 
 def cli_command(settings: LineSettings, scene_file: str) -> str:
-    """The `sortcell line` command that runs the page's line on its saved scene: the same report."""
+    """The `sortcell line` command that runs the page's line on its saved scene: the same report (with several
+    seeds, `--seeds`: the same steady figures and intervals)."""
+    last = settings.seed + settings.seeds - 1
+    seeds = f"--seed {settings.seed}" if settings.seeds == 1 else f"--seeds {settings.seed}-{last}"
     args = [
-        "sortcell line", f"--scene {scene_file}", f"--duration {settings.duration_s:g}",
-        f"--seed {settings.seed}", f"--policy {settings.policy}", f"--planner {settings.planner}",
+        "sortcell line", f"--scene {scene_file}", f"--duration {settings.duration_s:g}", seeds,
+        f"--policy {settings.policy}", f"--planner {settings.planner}",
     ]  # fmt: skip
     if settings.motion is not None:
         args.append(f"--motion {settings.motion}")
@@ -229,6 +232,12 @@ def run_key(settings: LineSettings) -> tuple[Any, ...]:
     """What of the settings a run on the laid-out line depends on (the comparison's: `compared_key`)."""
     s = settings
     return (s.duration_s, s.seed, s.policy, s.planner, s.motion)
+
+
+def seeds_key(settings: LineSettings) -> tuple[Any, ...]:
+    """What a run of another stream seed depends on: `run_key` but the seed (the seeds' runs are kept by seed)."""
+    s = settings
+    return (s.duration_s, s.policy, s.planner, s.motion)
 
 
 def compared_key(settings: LineSettings) -> tuple[Any, ...]:
@@ -259,6 +268,9 @@ class LineOutcome:
     wall_s: float
     main_kept: bool = False  # the main run (and its programs, zip, playback) kept from the outcome before
     other_kept: bool = False  # the compared run kept from the outcome before
+    # with several stream seeds: each one's (seed, the report's `steady`), the main run's first; else empty
+    seeds_steady: tuple[tuple[int, dict[str, Any] | None], ...] = ()
+    seeds_made: int = 0  # of those, the seeds' runs made for this outcome (the others were kept)
 
     def download_name(self, kind: str) -> str:
         """A download's file name: the line's stem and what it is (`report.json`, `kpi-series.csv`, ...)."""
@@ -367,7 +379,14 @@ def run_line_outcome(
                 check_layout(compared[0], ProblemSettings(motion=settings.motion))
             except SceneError as exc:
                 raise SceneError(compared_message(settings.compare, str(exc))) from None
-    n_made = sum((kept_main is None, compared is not None))
+    seeds = range(settings.seed, settings.seed + settings.seeds) if settings.seeds > 1 else range(0)
+    lent = (
+        dict(kept.seeds_steady)
+        if kept is not None and seeds_key(kept.cell.settings) == seeds_key(settings)
+        else {}
+    )
+    more = [s for s in seeds if s != settings.seed and s not in lent]  # the other seeds' runs to make
+    n_made = sum((kept_main is None, compared is not None)) + len(more)
     made_to = 0.95 if kept_main is not None else 0.75  # the main run's programs and playback take the rest
     shares = iter([(made_to * k / n_made, made_to * (k + 1) / n_made) for k in range(n_made)])
     kept_note = "".join(
@@ -407,6 +426,16 @@ def run_line_outcome(
         except SceneError as exc:  # a layout of another line scene the engine refuses on this belt
             raise SceneError(compared_message(settings.compare, str(exc))) from None
         other = view(other_run, said, other_share[1])
+    steady = {s: lent[s] for s in seeds if s in lent} | ({settings.seed: main.report["steady"]} if seeds else {})
+    for s in more:  # only their steady figures are kept: the page plays and offers the first seed's run
+        said = f"{kept_note}running seed {s} (seeds {seeds[0]}-{seeds[-1]}) for the steady figures' intervals"
+        try:
+            seed_run = _one_run(
+                cell.scene, replace(settings, seed=s), settings.policy, status, step=said, share=next(shares)
+            )
+        except SceneError as exc:
+            raise SceneError(page_message(str(exc), settings, list(cell.scene.materials))) from None
+        steady[s] = line_report(seed_run, scene=settings.scene)["steady"]
     if kept is not None and kept_main is not None:
         playback, programs, zip_bytes = kept.playback, kept.programs, kept.zip_bytes
     else:
@@ -421,6 +450,8 @@ def run_line_outcome(
         wall_s=time.perf_counter() - wall0,
         main_kept=kept_main is not None,
         other_kept=kept_other is not None,
+        seeds_steady=tuple((s, steady[s]) for s in seeds),
+        seeds_made=len(more),
     )
 
 
@@ -454,6 +485,9 @@ def outcome_status(outcome: LineOutcome) -> str:
         said += f"; ran {ran_other} {took}" if ran_other else ""
     if other is not None and outcome.other_kept:
         said += f"; kept run 2 ({other.label})"
+    if outcome.seeds_steady:
+        n, made = len(outcome.seeds_steady), outcome.seeds_made
+        said += f"; {n} stream seeds for the steady figures ({made} run now, {n - 1 - made} kept)"
     return said
 
 

@@ -256,3 +256,12 @@ def test_the_ranges_a_ui_shows_are_the_briefs() -> None:
     assert LAYOUT_RANGES["rate_per_s"] == (0.05, 10.0)
     assert LAYOUT_RANGES["robots"] == (1, 4)
     assert camera_range(scene_data("line-2.json")) == (0.0, 1.9)
+
+
+@pytest.mark.parametrize("name", ["scara.json", "paper.json", "gantry.json"])
+def test_robots_are_laid_out_on_a_line_only_a_scene_without_a_feed_is_refused_in_one_line(name: str) -> None:
+    """A batch cell has no feed to probe the robots' reach with: changing its robots is refused as such (it
+    once failed with numpy's own "max() arg is an empty sequence")."""
+    base = json.loads((SCENES_DIR / name).read_text())
+    with pytest.raises(SceneError, match=r"^models: the base scene has no feed: robots are laid out along a line"):
+        line_layout(base, models=["scara4", "scara4"])

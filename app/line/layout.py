@@ -95,6 +95,10 @@ def line_layout(
     if models is not None:
         wanted = _models(models)
         if wanted != [r.model for r in base_scene.robots]:
+            if "feed" not in data:  # the footprints are measured on the feed's probe cubes
+                raise SceneError(
+                    "models: the base scene has no feed: robots are laid out along a line (a scene with a feed)"
+                )
             _lay_out(data, wanted)
             changes.insert(0, f"{len(wanted)} robot{'s' * (len(wanted) > 1)}: {', '.join(wanted)}")
     if camera_at_m is not None:
@@ -226,7 +230,10 @@ def _shifted(entry: Mapping[str, Any], by: float, conveyor: Mapping[str, Any]) -
 
 def footprint(entry: Mapping[str, Any], data: Mapping[str, Any]) -> tuple[float, float]:
     """[lo, hi] m along the belt of `data` that the robot `entry` covers: its base, its bins and the sweep
-    of its arm over the engine's probe picks (on a belt long enough that neither end clips it)."""
+    of its arm over the engine's probe picks (on a belt long enough that neither end clips it): a line's, with
+    a feed to probe with."""
+    if data.get("feed") is None:
+        raise SceneError("footprint: the scene has no feed to probe the robot's reach with")
     conveyor = data["conveyor"]
     base_along = _in_belt(entry["base_xyz"], conveyor)[0]
     rel = copy.deepcopy(dict(entry))
@@ -264,13 +271,9 @@ def _footprint_local(key: str) -> tuple[float, float]:
     probe: dict[str, Any] = {"format": SCENE_FORMAT, "name": "footprint", "robot": {k: moved[k] for k in
                              ("model", "base_xyz", "base_yaw")}, "bins": moved["bins"], "conveyor": conveyor,
                              "materials": spec["materials"]}  # fmt: skip
-    if spec["feed"] is not None:
-        probe["feed"] = dict(spec["feed"]) | {"rate_per_s": 0.05}
-    else:
-        probe["cubes"] = []
+    probe["feed"] = dict(spec["feed"]) | {"rate_per_s": 0.05}  # line_layout lays out lines with a feed only
     scene = _load(probe, "footprint")
-    cubes = probe_cubes(scene) if spec["feed"] is not None or scene.cubes else []
-    pr = Problem(scene, settings=ProblemSettings(), cubes=cubes, drop_size=scene.max_cube_size)
+    pr = Problem(scene, settings=ProblemSettings(), cubes=probe_cubes(scene), drop_size=scene.max_cube_size)
     poses = reach_poses(pr)
     stretch = reach_stretch(pr, poses)
     if stretch is None:

@@ -101,16 +101,17 @@ def test_an_edited_line_runs_shows_its_figures_in_the_panel_and_its_saved_scene_
             page.get_by_role("button", name="Pause", exact=True).click()
             folder = readout.locator("xpath=..")
             text = folder.inner_text()
-            # The mode on show and the play state are visibly selected: Line filled in the active colour, the
-            # batch mode's button not; the playback button says Play once paused, and the clock says so.
+            # The mode on show and the play state are visibly selected: Line and (paused) Pause filled in the
+            # active colour, Batch cell and Play in the other one; the clock says paused.
+            page.get_by_text(re.compile(r"^paused · t = [0-9.]+ s of")).wait_for()
+            page.mouse.move(0, 0)  # off the Pause button just clicked (hovered, its blue is darker)
+            page.wait_for_timeout(300)
             background = "b => getComputedStyle(b).backgroundColor"
             colour = {
                 name: page.get_by_role("button", name=name, exact=True).evaluate(background)
-                for name in ("Batch cell", "Line")
+                for name in ("Batch cell", "Line", "Play", "Pause")
             }
-            assert colour["Line"] != colour["Batch cell"], colour
-            page.get_by_role("button", name="Play", exact=True).wait_for()
-            page.get_by_text(re.compile(r"^paused · t = [0-9.]+ s of")).wait_for()
+            assert colour["Line"] == colour["Pause"] != colour["Batch cell"] == colour["Play"], colour
             status = page.get_by_text(re.compile(r"^ran \d+ s of the line and run 2 \(independent \(r1\+r2\)\)"))
             status.wait_for()
             per_h = re.search(r"Value per hour ([0-9,]+) points/h", text)

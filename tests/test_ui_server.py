@@ -122,8 +122,8 @@ def test_a_tab_plans_and_shows_the_scoreboard_program_and_downloads(planner: Pla
 
 
 def test_the_mode_on_show_and_the_play_state_are_marked_on_their_buttons(planner: PlannerServer):
-    """viser's button groups show no choice: the mode on show is its filled, ticked button, and the playback
-    button says what a click does (Pause while playing), as the clock says the state."""
+    """viser's button groups show no choice: the mode on show is its filled, ticked button, and the play state
+    its filled button (Play while playing, Pause while paused), as the clock says."""
     tab, page = open_tab(planner)
     try:
         buttons = page.panel.mode_buttons
@@ -134,19 +134,14 @@ def test_the_mode_on_show_and_the_play_state_are_marked_on_their_buttons(planner
         assert buttons["line"].icon is not None and buttons["batch"].icon is None
         page.on_mode("batch")
         assert (buttons["batch"].color, buttons["line"].color) == ("blue", "gray")
-        play = page.panel.play_pause
+        play, pause, clock = page.panel.play_button, page.panel.pause_button, page.panel.clock
+        assert (play.color, pause.color) == ("gray", "blue")  # paused at the start
         page.on_play(True)
-        assert (
-            page.session.clock.playing
-            and play.label == "Pause"
-            and "**playing** · t = " in page.panel.clock.content
-        )
+        assert page.session.clock.playing and (play.color, pause.color) == ("blue", "gray")
+        assert "**playing** · t = " in clock.content
         page.on_play(False)
-        assert (
-            not page.session.clock.playing
-            and play.label == "Play"
-            and "**paused** · t = " in page.panel.clock.content
-        )
+        assert not page.session.clock.playing and (play.color, pause.color) == ("gray", "blue")
+        assert "**paused** · t = " in clock.content
     finally:
         close_tab(tab, page)
 

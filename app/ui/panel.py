@@ -32,7 +32,6 @@ MODE_LABELS = {BATCH: "Batch cell", LINE: "Line"}  # the Mode buttons
 # a Mode button of the mode on show, and the other
 ACTIVE_COLOR: Final[Literal["blue"]] = "blue"
 INACTIVE_COLOR: Final[Literal["gray"]] = "gray"
-PLAY_LABELS = {True: "Pause", False: "Play"}  # the playback button says what a click does: Pause while playing
 MODE_NOTES = {
     BATCH: "One robot, one batch of cubes known at t = 0: plan it.",
     LINE: "A sorting line: a fed stream seen by a camera, one to four robots. Set it up, press **Run line**.",
@@ -108,8 +107,11 @@ class ControlPanel(StatusPanel):
         self.line = LinePanel(client, scenes=line_scenes, robots=robots)
 
         with gui.add_folder("Playback"):
-            self.play_pause = gui.add_button(PLAY_LABELS[False], icon=viser.Icon.PLAYER_PLAY)
-            self._playing = False  # what the button shows
+            # Two buttons, each saying what it does, the state on show filled: a toggle's click would mean
+            # whatever the server's state is by the time it arrives, not what the person saw on the button.
+            self.play_button = gui.add_button("Play", color=INACTIVE_COLOR, icon=viser.Icon.PLAYER_PLAY)
+            self.pause_button = gui.add_button("Pause", color=ACTIVE_COLOR, icon=viser.Icon.PLAYER_PAUSE)
+            self._playing = False  # the state the buttons show
             self.time = gui.add_slider("Time (s)", min=0.0, max=1.0, step=0.01, initial_value=0.0)
             self.rate = gui.add_slider(
                 "Playback speed (x)", min=PLAYBACK_RATES[0], max=PLAYBACK_RATES[1], step=0.1, initial_value=1.0
@@ -215,14 +217,14 @@ class ControlPanel(StatusPanel):
         self.time.max = round(max(t_end, 0.01), 2)
 
     def show_time(self, t: float, t_end: float, *, playing: bool) -> None:
-        """The clock, and the playback button as the play state wants it (Pause while playing)."""
+        """The clock, and the play state on its buttons (Play filled while playing, Pause while paused)."""
+        if playing != self._playing:  # the buttons first: the clock's text then says what they show
+            self._playing = playing
+            self.play_button.color = ACTIVE_COLOR if playing else INACTIVE_COLOR
+            self.pause_button.color = INACTIVE_COLOR if playing else ACTIVE_COLOR
         set_value(self.time, round(t, 2))
         state = "**playing**" if playing else "**paused**"
         self.set_markdown(self.clock, "clock", f"{state} · t = {t:.2f} s of {t_end:.2f} s")
-        if playing != self._playing:
-            self._playing = playing
-            self.play_pause.label = PLAY_LABELS[playing]
-            self.play_pause.icon = viser.Icon.PLAYER_PAUSE if playing else viser.Icon.PLAYER_PLAY
 
     def show_history(self, history: tuple[float, ...]) -> None:
         if history:

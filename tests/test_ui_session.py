@@ -626,6 +626,32 @@ def test_a_plan_shows_its_scoreboard_before_its_playback_is_built_then_plays_the
         assert np.array_equal(built.playback.q_at(t), ref.q_at(t))
 
 
+class PauseOnPlanRecorder(Recorder):
+    """Presses Pause the moment the page hears of the plan, while its playback is being built."""
+
+    session: Session
+
+    def show_outcome(self, outcome):
+        self.session.set_playing(False)
+        super().show_outcome(outcome)
+
+
+def test_a_pause_pressed_before_the_playback_is_built_keeps_it_paused_when_it_comes():
+    """The plan plays from t = 0 once its playback is built, unless the person paused (or played, or moved the
+    clock) meanwhile: Pause pressed as the scoreboard appears must not be undone by the playback's arrival."""
+    rec = PauseOnPlanRecorder()
+    rec.session = session = Session(files=scene_files(), listener=rec)
+    session.request_plan(PAPER, GA).result(timeout=30)
+    assert session.outcome is not None and session.outcome.playback is not None
+    assert session.clock.t == 0.0 and not session.clock.playing
+    session.close()
+    plain = Recorder()
+    again = Session(files=scene_files(), listener=plain)  # nobody touched the clock: it plays
+    again.request_plan(PAPER, GA).result(timeout=30)
+    assert again.clock.playing
+    again.close()
+
+
 class CancelOnPlanRecorder(Recorder):
     """Presses Cancel the moment the page hears of the plan, while its playback is being built."""
 

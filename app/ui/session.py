@@ -270,6 +270,7 @@ class Clock:
     t: float = 0.0
     playing: bool = False
     rate: float = 1.0
+    touched: bool = False  # the person played, paused or moved it since the playback on show started
 
 
 class Session:
@@ -347,7 +348,7 @@ class Session:
     def _restart_clock(self, mode: str, playing: bool) -> None:
         """A new cell, line or run of `mode`: its playback starts at 0 (now, if it is on show)."""
         if self.mode == mode:
-            self.clock.t, self.clock.playing = 0.0, playing
+            self.clock.t, self.clock.playing, self.clock.touched = 0.0, playing, False
         else:
             self._mode_t[mode] = 0.0
 
@@ -387,8 +388,10 @@ class Session:
         return self.cell.playback if self.cell is not None else None  # also while a plan's is being built
 
     def seek(self, t: float) -> float:
+        """The person moves the clock (a plan's playback then stays where it is put)."""
         with self._lock:
             self.clock.t = min(max(0.0, float(t)), self.t_end)
+            self.clock.touched = True
             return self.clock.t
 
     def advance(self, wall_dt: float) -> bool:
@@ -404,10 +407,12 @@ class Session:
             return moved
 
     def set_playing(self, playing: bool) -> None:
+        """The person plays or pauses (a plan's playback, once built, then keeps that state)."""
         with self._lock:
             if playing and self.clock.t >= self.t_end:
                 self.clock.t = 0.0  # play again from the start
             self.clock.playing = playing
+            self.clock.touched = True
 
     # ------------------------------------------------------------------------------------ jobs
     def _submit_busy(self, job: Callable[[threading.Event], None], mode: str) -> Future[None] | None:
@@ -532,8 +537,8 @@ class Session:
             raise
         with self._lock:
             self.outcome = outcome
-            # It plays from the start, unless the person has played or moved the clock meanwhile.
-            if self.mode == BATCH and self.clock.t == 0.0 and not self.clock.playing:
+            # It plays from the start, unless the person has played, paused or moved the clock meanwhile.
+            if self.mode == BATCH and not self.clock.touched:
                 self.clock.playing = True
         self._tell("show_playback", outcome)
         self._tell(

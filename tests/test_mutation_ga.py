@@ -128,3 +128,38 @@ def test_a_window_runs_up_to_a_million_places():
     assert GAOptions(window=1_000_000).window == 1_000_000
     with pytest.raises(PlannerError, match=r"^window must be a whole number from 1 to 1000000, got 1000001$"):
         GAOptions(window=1_000_001)
+
+
+def test_the_climb_after_a_gain_of_the_population_keeps_to_the_window(monkeypatch):
+    """Without kicks, a plan climbs only after the seeds and after a generation improves on the best; here (16
+    cubes, seed 5) one does, and that climb too tries exactly the moves within two places."""
+    problem = random_problem(9, 16, "arm4")
+    identity = list(range(16))
+    want = len({tuple(m) for m in moves(identity, 2)} - {tuple(identity)})
+    sizes: list[int] = []
+    original = problem.evaluate_move_columns
+
+    def counted(base, columns, first, **kwargs):
+        sizes.append(columns.shape[1])
+        return original(base, columns, first, **kwargs)
+
+    monkeypatch.setattr(problem, "evaluate_move_columns", counted)
+    _, history = ga(problem, GAOptions(seed=5, window=2, generations=12, local_search=True, kicks=0))
+    assert any(b > a for a, b in zip(history, history[1:], strict=False))  # the population gained
+    assert set(sizes) == {want} and want < len({tuple(m) for m in moves(identity, None)}) - 1
+
+
+def test_values_far_below_one_point_are_weighed_as_finely_as_whole_points():
+    """Plans are compared on a grid of the total value / 1e9, whatever the scale: a scene whose cubes are worth
+    a millionth of a millionth of their points (expected values can be tiny) is planned to the same best."""
+    from app.planning.problem import Problem, Start
+
+    base = random_problem(1, 6, "arm4")
+    tiny = Problem(base.scene, cubes=())
+    tiny.add(base.scene.cubes, values=[v * 1e-12 for v in base.values.tolist()])
+    tiny = tiny.view([c.id for c in base.cubes], start=Start())
+    want_value, want_end = lexicographic_best(tiny)
+    assert want_value == pytest.approx(lexicographic_best(base)[0] * 1e-12, rel=1e-9) and want_value > 0
+    order, _ = ga(tiny, GAOptions(seed=1))
+    value, end = evaluate(tiny, [order])
+    assert float(value[0]) == want_value and float(end[0]) == pytest.approx(want_end, abs=EPS_S)

@@ -140,3 +140,22 @@ def test_the_paper_ga_draws_parents_uniformly_when_no_cube_can_be_met(random_pro
     order, history = ga_paper(late, GAPaperOptions(seed=0, patience=7))
     assert history == [0.0] * 7
     assert late.decode(order).picks == ()
+
+
+def test_of_plans_equal_in_value_exact_takes_the_earliest_finish_and_then_the_fewest_picks():
+    """Two cubes worth 1 and 0 (a camera's expected values can be): A at the belt's start, B nearer, so [A]
+    and [B, A] are both worth 1. With B at x = -0.10 m, [B, A] meets A later than [A] alone; at -0.05 m B is
+    done in time and [B, A] finishes at the same float time. Either way the plan is [A]: the earliest
+    finish, then the fewest picks."""
+    for x_b, tie in ((-0.10, False), (-0.05, True)):
+        data = random_scene_dict(seed=3, n_cubes=2)
+        data["cubes"][0]["xyz"][0], data["cubes"][1]["xyz"][0] = -0.45, x_b
+        scene = scene_from_dict(data, source="ties.json")
+        problem = Problem(scene, cubes=())
+        problem.add(scene.cubes, values=[1.0, 0.0])
+        for ids, a in ((["c1", "c2"], 0), (["c2", "c1"], 1)):
+            view = problem.view(ids, start=Start())
+            lone, after_b = view.decode([a]), view.decode([1 - a, a])
+            assert lone.value == after_b.value == 1.0 and len(after_b.picks) == 2
+            assert (lone.cycle_time == after_b.cycle_time) is tie and lone.cycle_time <= after_b.cycle_time
+            assert solve_exact(view) == [a]

@@ -30,7 +30,7 @@ class ExactOptions:
 def solve_exact(
     problem: Problem, options: ExactOptions | None = None, progress: Progress | None = None
 ) -> list[int]:
-    """Cube indices of an optimal plan (most value; of those, the earliest finish)."""
+    """Cube indices of an optimal plan (most value; of those, the earliest finish; of those, the fewest picks)."""
     opts = options or ExactOptions()
     check_int("max_states", opts.max_states, 1, 10**8)
     check_int("max_expansions", opts.max_expansions, 1, 10**10)

@@ -19,7 +19,7 @@ from app.programs.format import ProgramError
 from app.verify import verify_program
 from tests.test_verify import paper_program_of
 from tests.test_verify_cell import cell_programs
-from tests.test_verify_vision import _quill_dip_during_the_track, fail_grip, move_true_cube, with_camera_noise
+from tests.test_verify_vision import fail_grip, move_true_cube, quill_dip_during_the_track, with_camera_noise
 
 # gantry4 (robots/gantry4/robot.urdf): x_travel along +x, y_travel along +y, z_quill along -z (a larger q
 # lowers the tool), tool_yaw about z; its base stands at the origin, unturned, in scenes/gantry.json. The
@@ -693,7 +693,7 @@ def test_a_dip_of_19_94_mm_into_a_cube_on_the_belt_is_named_as_19_9_mm():
     joint: the tool moves by exactly its change) 19.94 mm lower while it tracks c1."""
     data = cell_programs()["r1"]
     fail_grip(data, "c1")
-    _quill_dip_during_the_track(data, "c1", 0.01994)
+    quill_dip_during_the_track(data, "c1", 0.01994)
     dips = [x for x in verify_program(data, in_cell=True) if x.startswith("clearance: ")]
     assert (
         len(dips) == 1 and "(instructions[4] Track) the tool is 19.9 mm below the top face of cube c1" in dips[0]

@@ -213,7 +213,7 @@ def test_the_summary_counts_a_failed_grip_as_failed_not_as_picked(paper):
     assert verify_program(data) == ["summary: failed_grips is ['c1'], but the replay's failed grips are []"]
 
 
-def _quill_dip_during_the_track(data, cid, depth):
+def quill_dip_during_the_track(data, cid, depth):
     """Lower scara4's quill by `depth` m at the Track's samples after its grip sample (the grip itself stays)."""
     j = data["robot"]["joint_names"].index("quill_z")
     grip = next(x for x in data["instructions"] if x["type"] == "Grip" and x["cube"] == cid)
@@ -232,7 +232,7 @@ def test_a_failed_grip_leaves_its_cube_on_the_belt_for_the_clearance_check():
         data = cell_programs()["r1"]
         if failed:
             fail_grip(data, "c1")
-        _quill_dip_during_the_track(data, "c1", 0.001)
+        quill_dip_during_the_track(data, "c1", 0.001)
         lines = verify_program(data, in_cell=True)
         dips = [x for x in lines if x.startswith("clearance: ") and "cube c1" in x]
         assert (dips != []) is failed, lines

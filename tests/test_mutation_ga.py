@@ -44,6 +44,27 @@ def evaluate(problem, plans) -> tuple[np.ndarray, np.ndarray]:
     return problem.evaluate_with_end_time(np.asarray(plans, dtype=int))
 
 
+def distinct_moves(n: int, window: int | None) -> int:
+    """How many distinct plans lie one move (within `window`) from a plan of n cubes, itself left out."""
+    identity = list(range(n))
+    return len({tuple(m) for m in moves(identity, window)} - {tuple(identity)})
+
+
+def climb_sizes(monkeypatch, problem, options: GAOptions) -> tuple[list[int], list[float]]:
+    """(plans evaluated per round of every climb, the GA's history) of one run: counted on the problem's move
+    evaluation, which each round calls once."""
+    sizes: list[int] = []
+    original = problem.evaluate_move_columns
+
+    def counted(base, columns, first, **kwargs):
+        sizes.append(columns.shape[1])
+        return original(base, columns, first, **kwargs)
+
+    monkeypatch.setattr(problem, "evaluate_move_columns", counted)
+    _, history = ga(problem, options)
+    return sizes, history
+
+
 @pytest.mark.parametrize("robot", ["arm4", "scara4", "gantry4"])
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_the_ga_returns_the_best_value_and_of_those_the_earliest_finish_over_every_order(robot, seed):
@@ -94,21 +115,15 @@ def test_one_cube_is_its_own_plan_and_the_line_preset_searches_less():
 def test_every_climb_tries_exactly_the_moves_within_its_window(monkeypatch, n, window):
     """Each round of every climb (of the seeds, of an improved plan, of each kick) evaluates each distinct
     plan one move away once: the moves within the window (every move when it spans the plan or is None)."""
-    problem = random_problem(9, n, "arm4")
-    identity = list(range(n))
-    want = len({tuple(m) for m in moves(identity, window)} - {tuple(identity)})
-    sizes: list[int] = []
-    original = problem.evaluate_move_columns
-
-    def counted(base, columns, first, **kwargs):
-        sizes.append(columns.shape[1])
-        return original(base, columns, first, **kwargs)
-
-    monkeypatch.setattr(problem, "evaluate_move_columns", counted)
-    _, history = ga(problem, GAOptions(seed=2, window=window, generations=6, local_search=True))
+    want = distinct_moves(n, window)
+    sizes, history = climb_sizes(
+        monkeypatch,
+        random_problem(9, n, "arm4"),
+        GAOptions(seed=2, window=window, generations=6, local_search=True),
+    )
     assert len(sizes) > 1 + 2 * len(history) and set(sizes) == {want}  # the seeds' climb, two kicks a generation
     if window is not None:
-        assert want < len({tuple(m) for m in moves(identity, None)}) - 1
+        assert want < distinct_moves(n, None)
 
 
 def test_the_ga_runs_its_patience_past_each_gain_in_value():
@@ -133,20 +148,10 @@ def test_a_window_runs_up_to_a_million_places():
 def test_the_climb_after_a_gain_of_the_population_keeps_to_the_window(monkeypatch):
     """Without kicks, a plan climbs only after the seeds and after a generation improves on the best; here (16
     cubes, seed 5) one does, and that climb too tries exactly the moves within two places."""
-    problem = random_problem(9, 16, "arm4")
-    identity = list(range(16))
-    want = len({tuple(m) for m in moves(identity, 2)} - {tuple(identity)})
-    sizes: list[int] = []
-    original = problem.evaluate_move_columns
-
-    def counted(base, columns, first, **kwargs):
-        sizes.append(columns.shape[1])
-        return original(base, columns, first, **kwargs)
-
-    monkeypatch.setattr(problem, "evaluate_move_columns", counted)
-    _, history = ga(problem, GAOptions(seed=5, window=2, generations=12, local_search=True, kicks=0))
+    options = GAOptions(seed=5, window=2, generations=12, local_search=True, kicks=0)
+    sizes, history = climb_sizes(monkeypatch, random_problem(9, 16, "arm4"), options)
     assert any(b > a for a, b in zip(history, history[1:], strict=False))  # the population gained
-    assert set(sizes) == {want} and want < len({tuple(m) for m in moves(identity, None)}) - 1
+    assert set(sizes) == {distinct_moves(16, 2)} and distinct_moves(16, 2) < distinct_moves(16, None)
 
 
 def test_values_far_below_one_point_are_weighed_as_finely_as_whole_points():

@@ -36,12 +36,17 @@ def _problem(data: dict, **kw) -> Problem:
     return Problem(scene_from_dict(data, source="scene.json"), **kw)
 
 
+def _along0(data: dict) -> list[float]:
+    """m: each cube's centre along the belt at t = 0, restated from the scene's numbers."""
+    conv = data["conveyor"]
+    start, direction = np.array(conv["start_xyz"]), np.array(conv["direction"], dtype=float)
+    return [float((np.array(c["xyz"]) - start) @ direction) for c in data["cubes"]]
+
+
 def _leave_steps(data: dict) -> int:
     """Grid steps until the last cube's centre passes the belt's end, restated from the scene's numbers."""
     conv = data["conveyor"]
-    start, direction = np.array(conv["start_xyz"]), np.array(conv["direction"], dtype=float)
-    along = [float((np.array(c["xyz"]) - start) @ direction) for c in data["cubes"]]
-    leave = max((conv["length"] - a) / conv["speed"] for a in along)
+    leave = max((conv["length"] - a) / conv["speed"] for a in _along0(data))
     return int(math.floor(leave / ARM4_DT + 1e-9))
 
 
@@ -491,9 +496,7 @@ def test_the_grid_and_each_cubes_leaving_step_are_restated_from_the_scene():
     data = _data(n_cubes=3)
     pr = _problem(data)
     conv = data["conveyor"]
-    start, direction = np.array(conv["start_xyz"]), np.array(conv["direction"], dtype=float)
-    for i, c in enumerate(data["cubes"]):
-        along = float((np.array(c["xyz"]) - start) @ direction)
+    for i, along in enumerate(_along0(data)):
         assert pr.k_leave[i] == math.floor((conv["length"] - along) / conv["speed"] / ARM4_DT + 1e-9)
     n_lift = round(ARM4["approach_time_s"] / ARM4_DT)
     grid_steps = _leave_steps(data) + n_lift + 2
@@ -520,11 +523,9 @@ def test_a_tracking_window_keeps_exactly_the_picks_whose_whole_motion_lies_insid
     data["robot"]["track"] = {"enter_m": 0.40, "exit_m": 0.55}
     tracked = _problem(data)
     conv = data["conveyor"]
-    start, direction = np.array(conv["start_xyz"]), np.array(conv["direction"], dtype=float)
     span_before, span_after = free.n_desc, free.n_grip + free.n_lift
     cut = 0
-    for i, c in enumerate(data["cubes"]):
-        along0 = float((np.array(c["xyz"]) - start) @ direction)
+    for i, along0 in enumerate(_along0(data)):
         for k in range(free.K):
             first = along0 + conv["speed"] * ARM4_DT * (k - span_before)
             last = along0 + conv["speed"] * ARM4_DT * (k + span_after)

@@ -21,9 +21,8 @@ import numpy as np
 
 def joint_move_times(dq: np.ndarray, v_max: np.ndarray, a_max: np.ndarray) -> np.ndarray:
     """Per-joint minimum time (s) of trapezoidal moves over distances |dq| (..., 4)."""
-    d = np.abs(np.asarray(dq, dtype=float))
-    v_max = np.asarray(v_max, dtype=float)
-    a_max = np.asarray(a_max, dtype=float)
+    d = np.abs(dq)
+    v_max, a_max = np.asarray(v_max), np.asarray(a_max)
     triangular = d < v_max**2 / a_max  # never reaches cruise speed
     return np.where(triangular, 2.0 * np.sqrt(d / a_max), d / v_max + v_max / a_max)
 
@@ -42,11 +41,11 @@ def sample_movej(
     (never above its own limit, since `duration` is at least its own minimum time), then decelerates.
     """
     q_from = np.asarray(q_from, dtype=float)
-    dq = np.asarray(q_to, dtype=float) - q_from
+    dq = np.asarray(q_to) - q_from
     d = np.abs(dq)
-    a = np.asarray(a_max, dtype=float)
+    a = np.asarray(a_max)
     T = float(duration)
-    tau = np.clip(np.asarray(tau, dtype=float), 0.0, T)[:, None]
+    tau = np.clip(tau, 0.0, T)[:, None]
     if T <= 0.0:
         return np.repeat(q_from[None, :], len(tau), axis=0)
     disc = np.maximum(a * a * T * T - 4.0 * a * d, 0.0)
@@ -67,7 +66,7 @@ def sample_movej(
 
 def smoothstep(x: np.ndarray) -> np.ndarray:
     """3x^2 - 2x^3 on [0, 1]: starts and ends at rest."""
-    x = np.clip(np.asarray(x, dtype=float), 0.0, 1.0)
+    x = np.clip(x, 0.0, 1.0)
     return x * x * (3.0 - 2.0 * x)
 
 
@@ -77,20 +76,19 @@ def tracking_ramp_in(tau: np.ndarray, duration: float, speed: float) -> np.ndarr
     u(0) = 0, u'(0) = 0, u(T) = speed * T, u'(T) = speed: the tool starts above where the cube is at
     the start of the descent and meets it, at belt speed, exactly at contact.
     """
-    x = np.clip(np.asarray(tau, dtype=float), 0.0, duration) / duration
+    x = np.clip(tau, 0.0, duration) / duration
     return speed * duration * (2.0 * x**2 - x**3)
 
 
 def tracking_ramp_out(tau: np.ndarray, duration: float, speed: float) -> np.ndarray:
     """Mirror of `tracking_ramp_in`: from belt speed to rest, covering speed * duration in total."""
-    tau = np.clip(np.asarray(tau, dtype=float), 0.0, duration)
-    return speed * duration - tracking_ramp_in(duration - tau, duration, speed)
+    return speed * duration - tracking_ramp_in(duration - np.asarray(tau), duration, speed)
 
 
 # ------------------------------------------------------------------------- zero-acceleration ramps (jerk mode)
 def smootherstep(x: np.ndarray) -> np.ndarray:
     """6x^5 - 15x^4 + 10x^3 on [0, 1]: starts and ends at rest with zero acceleration."""
-    x = np.clip(np.asarray(x, dtype=float), 0.0, 1.0)
+    x = np.clip(x, 0.0, 1.0)
     return x * x * x * (x * (6.0 * x - 15.0) + 10.0)
 
 
@@ -99,14 +97,13 @@ def tracking_ramp_in_smooth(tau: np.ndarray, duration: float, speed: float) -> n
 
     The quintic meets u(0) = u'(0) = u''(0) = 0 and u(T) = speed * T, u'(T) = speed, u''(T) = 0.
     """
-    x = np.clip(np.asarray(tau, dtype=float), 0.0, duration) / duration
+    x = np.clip(tau, 0.0, duration) / duration
     return speed * duration * x**3 * (6.0 - 8.0 * x + 3.0 * x * x)
 
 
 def tracking_ramp_out_smooth(tau: np.ndarray, duration: float, speed: float) -> np.ndarray:
     """Mirror of `tracking_ramp_in_smooth`: from belt speed to rest, covering speed * duration in total."""
-    tau = np.clip(np.asarray(tau, dtype=float), 0.0, duration)
-    return speed * duration - tracking_ramp_in_smooth(duration - tau, duration, speed)
+    return speed * duration - tracking_ramp_in_smooth(duration - np.asarray(tau), duration, speed)
 
 
 @dataclass(frozen=True, kw_only=True)

@@ -44,7 +44,7 @@ def solve_exact(
     # The bits of the cubes alive at t, for every t at once: with last departures in ascending order,
     # those alive at t are the ones from the first departure >= t on, an OR over a suffix (one lookup
     # per state instead of one pass over the states per cube).
-    by_depart = np.argsort(last_depart, kind="stable")
+    by_depart = np.argsort(last_depart)  # ties in any order: a lookup lands on the first of them
     depart_sorted = last_depart[by_depart]
     alive_from = np.zeros(N + 1, dtype=np.int64)
     if N:

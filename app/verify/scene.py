@@ -115,9 +115,10 @@ def robots_of(scene: Any, source: str, error: type[SortCellError]) -> list[dict[
 def projection_of(scene: dict[str, Any], robot_id: str, source: str, error: type[SortCellError]) -> dict[str, Any]:
     """The single-robot scene robot `robot_id`'s program embeds: the several-robot scene with "robots" replaced.
 
-    The same dict without "robots", with "robot": {"id", "model", "base_xyz", "base_yaw"} and "bins":
-    that robot's bins, and of "faults" (if any) those of the whole line and the robot's own stops (another
-    robot's "robot-stop" is left out); a "grip.success" given per robot keeps only this robot's entry. A deep copy.
+    The same dict without "robots" and "shares", with "robot": {"id", "model", "base_xyz", "base_yaw"} (and
+    "track" if the robot has one) and "bins": that robot's bins, and of "faults" (if any) those of the whole
+    line and the robot's own stops (another robot's "robot-stop" is left out); a "grip.success" given per robot
+    keeps only this robot's entry. A deep copy.
     """
     robots = {r["id"]: r for r in robots_of(scene, source, error)}
     if robot_id not in robots:

@@ -1,0 +1,107 @@
+"""The verifier's reading of a scene held to answers known without it: its projection of a line onto one robot
+against the planner's own (a separate implementation of the same file format), deep copies shown by changing
+them, and the outcome fields' difference lines written out by hand (written to kill mutants of
+app/verify/scene.py; docs/benchmarks.md, "Mutation testing")."""
+
+from __future__ import annotations
+
+import copy
+import json
+
+import pytest
+
+from app.errors import SceneError
+from app.paths import SCENES_DIR
+from app.verify.scene import projection_of, read_scene, scene_difference
+from app.world.scene_file import scene_from_dict
+
+LINE2 = json.loads((SCENES_DIR / "line-2.json").read_text())
+VISION = json.loads((SCENES_DIR / "line-vision-scara.json").read_text())  # one robot, camera noise, grip, sorting
+
+
+def _dressed_line2() -> dict:
+    """line-2 with every field a projection changes: a tracking window on r2, shares, grip odds per robot, and
+    each robot's stop beside a belt stop."""
+    data = copy.deepcopy(LINE2)
+    data["robots"][1]["track"] = {"enter_m": 1.3, "exit_m": 1.5}
+    data["shares"] = {"r1": 70, "r2": 30}
+    data["grip"] = {"success": {"r1": 0.9, "r2": {"plastic": 0.8}}}
+    data["faults"] = [
+        {"type": "robot-stop", "robot": "r1", "from_s": 1, "to_s": 2},
+        {"type": "belt-stop", "from_s": 3, "to_s": 4},
+        {"type": "robot-stop", "robot": "r2", "from_s": 5, "to_s": 6},
+    ]
+    return data
+
+
+@pytest.mark.parametrize("rid", ["r1", "r2"])
+def test_the_verifiers_projection_of_a_line_is_the_planners_robot_scene(rid):
+    data = _dressed_line2()
+    mine = projection_of(data, rid, "line.json", SceneError)
+    assert mine == scene_from_dict(copy.deepcopy(data)).for_robot(rid).data
+    assert "shares" not in mine and "robots" not in mine
+    assert mine["grip"] == {"success": {"r1": 0.9} if rid == "r1" else {"r2": {"plastic": 0.8}}}
+    assert ("track" in mine["robot"]) == (rid == "r2")
+    assert [f.get("robot") for f in mine["faults"]] == ([rid, None] if rid == "r1" else [None, rid])
+
+
+def test_a_projection_is_a_deep_copy_the_line_scene_does_not_see_changed():
+    data = _dressed_line2()
+    before = copy.deepcopy(data)
+    mine = projection_of(data, "r2", "line.json", SceneError)
+    mine["conveyor"]["start_xyz"][0] += 1.0
+    mine["robot"]["base_xyz"][0] += 1.0
+    mine["robot"]["track"]["enter_m"] = 0.0
+    mine["bins"][0]["center_xyz"][0] += 1.0
+    mine["materials"][next(iter(mine["materials"]))]["value"] = 99
+    mine["faults"][0]["to_s"] = 99
+    mine["grip"]["success"]["r2"]["plastic"] = 0.1
+    assert data == before
+
+
+@pytest.mark.parametrize(
+    ("robots", "message"),
+    [
+        ("r1", "line.json: robots: must be a list of 1 to 4 robots"),
+        ([{"id": "r1"}], "line.json: robots[0].model: missing"),
+    ],
+)
+def test_a_projection_of_a_line_with_broken_robots_names_the_file_and_field(robots, message):
+    with pytest.raises(SceneError) as caught:
+        projection_of(copy.deepcopy(LINE2) | {"robots": robots}, "r1", "line.json", SceneError)
+    assert str(caught.value) == message
+
+
+def _difference(mine: dict, real: dict) -> str | None:
+    return scene_difference(
+        read_scene(mine, "p.json", SceneError), read_scene(real, "real.json", SceneError), "real.json"
+    )
+
+
+def test_outcome_fields_within_the_tolerance_agree_and_beyond_it_differ_in_one_line():
+    real = copy.deepcopy(VISION)
+    near = copy.deepcopy(VISION)
+    near["grip"]["success"] = 0.97 + 5e-10
+    near["camera"]["detection"]["confusion"]["plastic"]["wood"] = 0.08 - 5e-10
+    assert _difference(near, real) is None
+    far = copy.deepcopy(VISION)
+    far["grip"]["success"] = 0.97 + 5e-9
+    assert _difference(far, real) == "scene: grip.success: 0.970000005 in the program, 0.97 in real.json"
+
+
+def test_an_outcome_field_of_another_shape_or_left_out_is_shown_as_json_or_none():
+    real = copy.deepcopy(VISION)
+    per_material = copy.deepcopy(VISION)
+    per_material["grip"]["success"] = {"wood": 0.97, "metal": 0.5}
+    assert _difference(per_material, real) == (
+        'scene: grip.success: {"metal":0.5,"wood":0.97} in the program, 0.97 in real.json'
+    )
+    assert _difference(real, per_material) == (
+        'scene: grip.success: 0.97 in the program, {"metal":0.5,"wood":0.97} in real.json'
+    )
+    no_grip = copy.deepcopy(VISION)
+    del no_grip["grip"]
+    assert _difference(no_grip, real) == "scene: grip.success: none in the program, 0.97 in real.json"
+    picking = copy.deepcopy(VISION)
+    picking["sorting"]["picking"] = "naive"
+    assert _difference(picking, real) == 'scene: sorting.picking: "naive" in the program, "expected" in real.json'

@@ -59,17 +59,40 @@ def test_a_projection_is_a_deep_copy_the_line_scene_does_not_see_changed():
     assert data == before
 
 
+ID_RULE = "must be 1 to 32 letters, digits, _ or -"
+
+
+def _robot(rid: str) -> dict:
+    return copy.deepcopy(LINE2["robots"][0]) | {"id": rid}
+
+
 @pytest.mark.parametrize(
     ("robots", "message"),
     [
         ("r1", "line.json: robots: must be a list of 1 to 4 robots"),
+        ([], "line.json: robots: must be a list of 1 to 4 robots"),
+        ([_robot(f"r{k}") for k in range(1, 6)], "line.json: robots: must be a list of 1 to 4 robots"),
+        (["r1"], "line.json: robots[0]: must be an object"),
+        ([_robot("r1"), _robot("r 2")], f"line.json: robots[1].id: {ID_RULE}, got 'r 2'"),
+        ([_robot("r1") | {"id": 5}], f"line.json: robots[0].id: {ID_RULE}, got 5"),
+        ([_robot("r1"), _robot("r1")], "line.json: robots[1].id: duplicate robot id 'r1'"),
         ([{"id": "r1"}], "line.json: robots[0].model: missing"),
+        ([_robot("r2")], "line.json: robots: no robot 'r1'"),
     ],
 )
 def test_a_projection_of_a_line_with_broken_robots_names_the_file_and_field(robots, message):
     with pytest.raises(SceneError) as caught:
         projection_of(copy.deepcopy(LINE2) | {"robots": robots}, "r1", "line.json", SceneError)
     assert str(caught.value) == message
+
+
+def test_a_line_of_one_robot_or_of_four_projects_and_a_scene_that_is_no_object_is_refused():
+    for n in (1, 4):
+        data = copy.deepcopy(LINE2) | {"robots": [_robot(f"r{k}") for k in range(1, n + 1)]}
+        assert projection_of(data, f"r{n}", "line.json", SceneError)["robot"]["id"] == f"r{n}"
+    with pytest.raises(SceneError) as caught:
+        projection_of([LINE2], "r1", "line.json", SceneError)
+    assert str(caught.value) == "line.json: robots: must be a list of 1 to 4 robots"
 
 
 def _difference(mine: dict, real: dict) -> str | None:
@@ -105,3 +128,25 @@ def test_an_outcome_field_of_another_shape_or_left_out_is_shown_as_json_or_none(
     picking = copy.deepcopy(VISION)
     picking["sorting"]["picking"] = "naive"
     assert _difference(picking, real) == 'scene: sorting.picking: "naive" in the program, "expected" in real.json'
+
+
+def test_a_difference_of_exactly_the_tolerance_is_no_difference_in_placement_or_outcome():
+    real = copy.deepcopy(VISION)
+    real["camera"]["detection"]["miss_rate"] = 0.0
+    edge = copy.deepcopy(real)
+    edge["robot"]["base_yaw"] = 1e-9  # rad, against 0: exactly SCENE_TOL apart
+    edge["camera"]["detection"]["miss_rate"] = 1e-9
+    assert _difference(edge, real) is None
+    edge["robot"]["base_yaw"] = 2e-9
+    assert _difference(edge, real) == "scene: robot.base_yaw: 2e-09 in the program, 0 in real.json"
+
+
+def test_a_confusion_rate_that_differs_is_shown_with_its_whole_matrix():
+    real = copy.deepcopy(VISION)
+    mine = copy.deepcopy(VISION)
+    mine["camera"]["detection"]["confusion"]["metal"]["wood"] = 0.05
+    assert _difference(mine, real) == (
+        'scene: camera.detection.confusion: {"metal":{"wood":0.05},"plastic":{"wood":0.08},'
+        '"wood":{"plastic":0.08}} in the program, {"metal":{"wood":0.04},"plastic":{"wood":0.08},'
+        '"wood":{"plastic":0.08}} in real.json'
+    )

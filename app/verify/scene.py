@@ -272,7 +272,7 @@ def scene_difference(scene: Scene, real: Scene, real_name: str) -> str | None:
     """The first way a program's scene differs from the real scene `real_name`, as one line, or None."""
 
     def differ(a: Any, b: Any) -> bool:
-        return bool(np.max(np.abs(np.asarray(a, dtype=float) - np.asarray(b, dtype=float))) > SCENE_TOL)
+        return bool(np.max(np.abs(np.asarray(a) - np.asarray(b))) > SCENE_TOL)  # both read as floats
 
     def line(field: str, mine: Any, theirs: Any) -> str:
         return f"scene: {field}: {_num(mine)} in the program, {_num(theirs)} in {real_name}"

@@ -150,3 +150,94 @@ def test_a_confusion_rate_that_differs_is_shown_with_its_whole_matrix():
         '"wood":{"plastic":0.08}} in the program, {"metal":{"wood":0.04},"plastic":{"wood":0.08},'
         '"wood":{"plastic":0.08}} in real.json'
     )
+
+
+PAPER = json.loads((SCENES_DIR / "paper.json").read_text())
+
+
+def _edit(path: str, value):
+    """An edit setting the field at a dotted path (list items by index) to `value`; None deletes it."""
+
+    def apply(data: dict) -> None:
+        *parents, last = path.split(".")
+        node = data
+        for key in parents:
+            node = node[int(key)] if isinstance(node, list) else node[key]
+        if value is None:
+            del node[int(last) if isinstance(node, list) else last]
+        else:
+            node[int(last) if isinstance(node, list) else last] = value
+
+    return apply
+
+
+WINDOW = {"enter_m": 0.1, "exit_m": 0.3}
+REAL = "in real.json"
+
+
+@pytest.mark.parametrize(
+    ("mine", "real", "line"),
+    [
+        (
+            _edit("robot.base_xyz", [0, 0, 0.01]),
+            None,
+            f"robot.base_xyz: [0, 0, 0.01] in the program, [0, 0, 0] {REAL}",
+        ),
+        (_edit("robot.base_yaw", 0.5), None, f"robot.base_yaw: 0.5 in the program, 0 {REAL}"),
+        (
+            _edit("conveyor.start_xyz", [-0.45, 0.25, 0.02]),
+            None,
+            f"conveyor.start_xyz: [-0.45, 0.25, 0.02] in the program, [-0.45, 0.24, 0.02] {REAL}",
+        ),
+        (
+            _edit("conveyor.direction", [0, 2, 0]),
+            None,
+            f"conveyor.direction: [0, 1, 0] in the program, [1, 0, 0] {REAL}",
+        ),
+        (_edit("conveyor.length", 1.2), None, f"conveyor.length: 1.2 in the program, 1 {REAL}"),
+        (_edit("conveyor.width", 0.2), None, f"conveyor.width: 0.2 in the program, 0.16 {REAL}"),
+        (_edit("conveyor.speed", 0.05), None, f"conveyor.speed: 0.05 in the program, 0.03 {REAL}"),
+        (
+            _edit("robot.track", WINDOW),
+            None,
+            "robot.track: a tracking window is in the program but not in real.json",
+        ),
+        (
+            None,
+            _edit("robot.track", WINDOW),
+            "robot.track: a tracking window is in real.json but not in the program",
+        ),
+        (
+            _edit("robot.track", WINDOW),
+            _edit("robot.track", WINDOW | {"exit_m": 0.35}),
+            f"robot.track: [0.1, 0.3] in the program, [0.1, 0.35] {REAL}",
+        ),
+        (_edit("materials.metal.value", 4), None, f"materials.metal.value: 4 in the program, 3 {REAL}"),
+        (
+            _edit("bins.0.center_xyz", [0.207, -0.075, 0.04]),
+            None,
+            f"bins[plastic].center_xyz: [0.207, -0.075, 0.04] in the program, [0.207, -0.075, 0.03] {REAL}",
+        ),
+        (
+            _edit("bins.1.size_xyz", [0.1, 0.12, 0.06]),
+            None,
+            f"bins[wood].size_xyz: [0.1, 0.12, 0.06] in the program, [0.1, 0.1, 0.06] {REAL}",
+        ),
+        (_edit("cubes.8", None), None, "cubes: c9 is in real.json but not in the program"),
+        (None, _edit("cubes.8", None), "cubes: c9 is in the program but not in real.json"),
+        (_edit("cubes.0.material", "wood"), None, f"cubes[c1].material: wood in the program, plastic {REAL}"),
+        (
+            _edit("cubes.1.xyz", [-0.17177, 0.22811, 0.0335]),
+            None,
+            f"cubes[c2].xyz: [-0.17177, 0.22811, 0.0335] in the program, [-0.17177, 0.22811, 0.0325] {REAL}",
+        ),
+        (_edit("cubes.2.size", 0.03), None, f"cubes[c3].size: 0.03 in the program, 0.025 {REAL}"),
+    ],
+)
+def test_each_way_a_programs_scene_differs_from_the_real_one_is_its_own_line(mine, real, line):
+    data, truth = copy.deepcopy(PAPER), copy.deepcopy(PAPER)
+    for edit, scene in ((mine, data), (real, truth)):
+        if edit is not None:
+            edit(scene)
+    assert _difference(data, truth) == f"scene: {line}"
+    assert _difference(truth, truth) is None

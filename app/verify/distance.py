@@ -538,8 +538,10 @@ def _between_samples(measure: _Measure, below: float, max_halvings: int) -> tupl
     had to be halved.
     """
     sa, sb = measure.a.spans, measure.b.spans
-    n, B = len(sa.reach), sb.reach.shape[1]
-    found: list[tuple[float, float, int, int, int]] = []  # (distance, sample, pair order, slot of a, of b)
+    B = sb.reach.shape[1]
+    # (distance, sample, pair order, slot of a, of b, interval): the interval names the pair (the cube held
+    # at its end may not be the next interval's, though the sample is the same)
+    found: list[tuple[float, float, int, int, int, int]] = []
     pieces: list[tuple[float, float, float, int, int]] = []  # (from, to, bound, slots): not shown clear
     clash = np.flatnonzero(sa.clash | sb.clash)
     pieces += [(float(m), float(m) + 1, -math.inf, 0, 0) for m in clash.tolist()]
@@ -549,9 +551,8 @@ def _between_samples(measure: _Measure, below: float, max_halvings: int) -> tupl
     keep = np.ones(len(m_p), dtype=bool)
     for side, d_end in ((0.0, d_lo), (1.0, d_hi)):  # under `below` only with a cube gripped inside the interval
         for k in np.flatnonzero(d_end < below).tolist():
-            found.append(
-                (float(d_end[k]), float(m_p[k]) + side, int(i_p[k] * B + j_p[k]), int(i_p[k]), int(j_p[k]))
-            )
+            pair = (int(i_p[k] * B + j_p[k]), int(i_p[k]), int(j_p[k]))
+            found.append((float(d_end[k]), float(m_p[k]) + side, *pair, int(m_p[k])))
         keep &= d_end >= below
     keep &= (d_lo + d_hi - R_p) / 2 < below
     m_p, i_p, j_p, R_p, lo, hi, d_lo, d_hi = (x[keep] for x in (m_p, i_p, j_p, R_p, lo, hi, d_lo, d_hi))
@@ -563,9 +564,8 @@ def _between_samples(measure: _Measure, below: float, max_halvings: int) -> tupl
         d_mid = measure(m_p, mid, i_p, j_p)
         half = (hi - lo) / 2 * R_p  # each half's reach
         for k in np.flatnonzero(d_mid < below).tolist():
-            found.append(
-                (float(d_mid[k]), float(m_p[k] + mid[k]), int(i_p[k] * B + j_p[k]), int(i_p[k]), int(j_p[k]))
-            )
+            pair = (int(i_p[k] * B + j_p[k]), int(i_p[k]), int(j_p[k]))
+            found.append((float(d_mid[k]), float(m_p[k] + mid[k]), *pair, int(m_p[k])))
         left = np.flatnonzero((d_mid >= below) & ((d_lo + d_mid - half) / 2 < below))
         right = np.flatnonzero((d_mid >= below) & ((d_mid + d_hi - half) / 2 < below))
         lo, hi = np.concatenate([lo[left], mid[right]]), np.concatenate([mid[left], hi[right]])
@@ -573,8 +573,7 @@ def _between_samples(measure: _Measure, below: float, max_halvings: int) -> tupl
         both = np.concatenate([left, right])
         m_p, i_p, j_p, R_p = m_p[both], i_p[both], j_p[both], R_p[both]
     if found:
-        distance, sample, _, i, j = min(found)
-        m = min(int(sample), n - 1)
+        distance, sample, _, i, j, m = min(found)
         approach = Approach(
             distance=distance, sample=sample, shape_a=measure.a.name(i, m), shape_b=measure.b.name(j, m)
         )

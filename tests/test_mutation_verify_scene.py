@@ -241,3 +241,64 @@ def test_each_way_a_programs_scene_differs_from_the_real_one_is_its_own_line(min
             edit(scene)
     assert _difference(data, truth) == f"scene: {line}"
     assert _difference(truth, truth) is None
+
+
+def test_the_outcome_model_is_read_from_the_camera_grip_and_sorting_fields_with_their_defaults():
+    """line-vision-scara's camera (latency 0.1 s, 2 mm noise, 1 % misses, its confusion), grip (0.97) and
+    sorting (no penalty given: each material costs its value); the paper's scene has none of them: a perfect
+    camera, no grip odds, the same penalties."""
+    vision = read_scene(copy.deepcopy(VISION), "p.json", SceneError)
+    assert vision.position_sigma_m == 0.002 and vision.penalties == {"plastic": 1.0, "wood": 2.0, "metal": 3.0}
+    assert vision.outcome_fields == {
+        "camera.detection.latency_s": 0.1,
+        "camera.detection.position_sigma_m": 0.002,
+        "camera.detection.miss_rate": 0.01,
+        "camera.detection.score_concentration": 4.0,
+        "camera.detection.confusion": VISION["camera"]["detection"]["confusion"],
+        "grip.success": 0.97,
+        "sorting.missort_penalty.plastic": 1.0,
+        "sorting.missort_penalty.wood": 2.0,
+        "sorting.missort_penalty.metal": 3.0,
+        "sorting.purity_target": {},
+        "sorting.picking": "expected",
+    }
+    paper = read_scene(copy.deepcopy(PAPER), "p.json", SceneError)
+    assert paper.position_sigma_m == 0.0 and paper.outcome_fields["grip.success"] is None
+    assert [paper.outcome_fields[f"camera.detection.{k}"] for k in ("latency_s", "miss_rate")] == [0.0, 0.0]
+    assert paper.outcome_fields["camera.detection.confusion"] is None
+
+
+@pytest.mark.parametrize(
+    ("penalty", "penalties"),
+    [
+        ({"metal": 10}, {"plastic": 1.0, "wood": 2.0, "metal": 10.0}),  # a material left out costs its value
+        (0.5, {"plastic": 0.5, "wood": 0.5, "metal": 0.5}),
+    ],
+)
+def test_a_missort_costs_the_penalty_given_for_its_material_or_for_all(penalty, penalties):
+    data = copy.deepcopy(VISION)
+    data["sorting"]["missort_penalty"] = penalty
+    scene = read_scene(data, "p.json", SceneError)
+    assert scene.penalties == penalties
+    assert {m: scene.outcome_fields[f"sorting.missort_penalty.{m}"] for m in penalties} == penalties
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (
+            _edit("sorting.missort_penalty", {"glass": 1}),
+            "sorting.missort_penalty.glass: not a material of the scene",
+        ),
+        (
+            _edit("camera.detection.position_sigma_m", float("nan")),
+            "camera.detection.position_sigma_m: must be a number >= 0, got nan",
+        ),
+    ],
+)
+def test_an_outcome_field_no_schema_can_refuse_is_refused_naming_the_field(edit, message):
+    data = copy.deepcopy(VISION)
+    edit(data)
+    with pytest.raises(SceneError) as caught:
+        read_scene(data, "p.json", SceneError)
+    assert str(caught.value) == f"p.json: {message}"

@@ -523,9 +523,7 @@ def _pairs_near(a: _Spans, b: _Spans, below: float) -> tuple[np.ndarray, ...]:
         near &= b.present[rows, None, :] & ~skip[rows, None, None]
         m, i, j = np.nonzero(near)
         found.append((m + m0, i, j, reach[m, i, j]))
-    if not found:
-        return np.zeros(0, dtype=int), np.zeros(0, dtype=int), np.zeros(0, dtype=int), np.zeros(0)
-    return tuple(np.concatenate(x) for x in zip(*found, strict=True))
+    return tuple(np.concatenate(x) for x in zip(*found, strict=True))  # n >= 1 (sweep): one block at least
 
 
 def _between_samples(measure: _Measure, below: float, max_halvings: int) -> tuple[Approach | None, int]:

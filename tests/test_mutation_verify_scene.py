@@ -302,3 +302,74 @@ def test_an_outcome_field_no_schema_can_refuse_is_refused_naming_the_field(edit,
     with pytest.raises(SceneError) as caught:
         read_scene(data, "p.json", SceneError)
     assert str(caught.value) == f"p.json: {message}"
+
+
+NAN = float("nan")
+
+
+@pytest.mark.parametrize(
+    ("edit", "field"),
+    [
+        (_edit("robot.base_xyz", [0.0, NAN, 0.0]), "robot.base_xyz"),
+        (_edit("robot.base_yaw", NAN), "robot.base_yaw"),
+        (_edit("conveyor.start_xyz", [NAN, 0.24, 0.02]), "conveyor.start_xyz"),
+        (_edit("conveyor.direction", [1.0, NAN, 0.0]), "conveyor.direction"),
+        (_edit("conveyor.length", NAN), "conveyor.length"),
+        (_edit("conveyor.width", NAN), "conveyor.width"),
+        (_edit("conveyor.speed", NAN), "conveyor.speed"),
+        (_edit("materials.metal.value", NAN), "materials.metal.value"),
+        (_edit("bins.0.center_xyz", [0.2, NAN, 0.03]), "bins[0].center_xyz"),
+        (_edit("bins.1.size_xyz", [0.1, 0.1, NAN]), "bins[1].size_xyz"),
+        (_edit("cubes.2.xyz", [NAN, 0.2, 0.0325]), "cubes[2].xyz"),
+        (_edit("cubes.3.size", NAN), "cubes[3].size"),
+        (_edit("robot.track", {"enter_m": NAN, "exit_m": 0.3}), "robot.track.enter_m"),
+        (_edit("robot.track", {"enter_m": 0.1, "exit_m": NAN}), "robot.track.exit_m"),
+    ],
+)
+def test_a_number_that_is_not_finite_is_refused_naming_its_field(edit, field):
+    """A dict handed to the verifier (not a JSON file, which cannot hold a NaN) passes the schema with a NaN."""
+    data = copy.deepcopy(PAPER)
+    edit(data)
+    with pytest.raises(SceneError) as caught:
+        read_scene(data, "p.json", SceneError)
+    assert str(caught.value) == f"p.json: {field}: must be finite numbers"
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (_edit("conveyor.direction", [0.0, 0.0, 0.0]), "conveyor.direction: must be a non-zero finite vector"),
+        (_edit("conveyor.direction", [1e-9, 0.0, 0.0]), "conveyor.direction: must be a non-zero finite vector"),
+        (
+            _edit("conveyor.direction", [1.0, 0.0, 0.5]),
+            "conveyor.direction: the belt must be horizontal (z component 0)",
+        ),
+        (_edit("bins.0.material", "glass"), "bins[0].material: unknown material 'glass'"),
+        (_edit("bins.1.material", "plastic"), "bins[1].material: a second bin for 'plastic'"),
+        (_edit("cubes.4.id", "c2"), "cubes[4].id: duplicate cube id 'c2'"),
+    ],
+)
+def test_a_scene_the_schema_lets_through_but_no_cell_can_be_is_refused_naming_the_field(edit, message):
+    data = copy.deepcopy(PAPER)
+    edit(data)
+    with pytest.raises(SceneError) as caught:
+        read_scene(data, "p.json", SceneError)
+    assert str(caught.value) == f"p.json: {message}"
+
+
+def test_a_cube_of_a_material_without_a_bin_is_refused():
+    data = copy.deepcopy(PAPER)
+    del data["bins"][2]  # metal's
+    metal = next(k for k, c in enumerate(data["cubes"]) if c["material"] == "metal")
+    with pytest.raises(SceneError) as caught:
+        read_scene(data, "p.json", SceneError)
+    assert str(caught.value) == f"p.json: cubes[{metal}].material: 'metal' has no bin in the scene"
+
+
+def test_the_belts_lateral_axis_is_to_the_left_of_its_direction():
+    data = copy.deepcopy(PAPER)
+    data["conveyor"]["direction"] = [3.0, 4.0, 0.0]
+    scene = read_scene(data, "p.json", SceneError)
+    assert scene.direction.tolist() == pytest.approx([0.6, 0.8, 0.0]) and scene.lateral.tolist() == pytest.approx(
+        [-0.8, 0.6, 0.0]
+    )

@@ -201,8 +201,9 @@ def test_the_nearest_bound_is_not_always_the_nearest_pair(tmp_path, monkeypatch,
         monkeypatch.setattr(distance, "COAL_BATCH", batch)
     ball = _slider(tmp_path)
     q_bar, q_b = [[0.0], [math.pi / 2], [0.0]], [[0.05], [0.0], [-0.3]]
-    found = closest_approach(_body(_bar(tmp_path)), q_bar, _facing(ball), q_b, below=1.0)
-    _near(found, 0.6, 1.0, "bar:box0", "ball:sphere0")
+    found = sweep(_body(_bar(tmp_path)), q_bar, _facing(ball), q_b, below=1.0)
+    _near(found.approach, 0.6, 1.0, "bar:box0", "ball:sphere0")
+    assert (found.intervals, found.subdivided, found.evaluations) == (2, 0, 0)  # found at the samples alone
 
 
 def test_a_pair_whose_spheres_are_near_but_whose_shapes_are_clear_at_both_ends_is_not_halved(tmp_path):
@@ -486,6 +487,9 @@ def test_a_cube_gripped_or_released_inside_an_interval_is_carried_over_all_of_it
     found = sweep(gripper, q, ball, np.zeros((2, 1)), below=0.05, carried_a=gripped)
     assert (found.intervals, found.subdivided, found.evaluations) == (1, 0, 2)
     _near(found.approach, 0.04, 0.0, "carried cube c1 (20 mm)", "ball:sphere0")
+    mirror = sweep(ball, np.zeros((2, 1)), gripper, q, below=0.05, carried_b=gripped)  # the cube on b's side
+    assert (mirror.intervals, mirror.subdivided, mirror.evaluations) == (1, 0, 2)
+    _near(mirror.approach, 0.04, 0.0, "ball:sphere0", "carried cube c1 (20 mm)")
     # over three samples, a cube held at sample 0 only is in interval 0 only, at its own size
     held = _carrying([0.03, 0.0, 0.0], ["c1", "", ""], *[(0, 0, 0)] * 3)
     once = _reach(gripper, [[0.0], [0.0], [0.0]], held)

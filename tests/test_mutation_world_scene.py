@@ -87,6 +87,8 @@ def test_a_line_of_fewer_robots_shares_the_stream_in_the_same_proportions():
     assert two.data["shares"] == pytest.approx({"r2": 37.5, "r3": 62.5}) and line.shares["r1"] == 20
     none_left = copy.deepcopy(data) | {"shares": {"r1": 100, "r2": 0, "r3": 0}}
     assert "shares" not in scene_from_dict(none_left).with_robots(["r2", "r3"]).data
+    little_left = copy.deepcopy(data) | {"shares": {"r1": 99.5, "r2": 0.5, "r3": 0}}
+    assert scene_from_dict(little_left).with_robots(["r2", "r3"]).shares == pytest.approx({"r2": 100.0, "r3": 0.0})
     assert PAPER.with_robots(["r1"]) is PAPER
 
 

@@ -373,3 +373,37 @@ def test_the_belts_lateral_axis_is_to_the_left_of_its_direction():
     assert scene.direction.tolist() == pytest.approx([0.6, 0.8, 0.0]) and scene.lateral.tolist() == pytest.approx(
         [-0.8, 0.6, 0.0]
     )
+
+
+def test_a_scene_without_sorting_fields_picks_by_expected_value_and_keeps_no_purity_target():
+    paper = read_scene(copy.deepcopy(PAPER), "p.json", SceneError)
+    assert paper.outcome_fields["sorting.picking"] == "expected"
+    assert paper.outcome_fields["sorting.purity_target"] == {}
+    data = copy.deepcopy(VISION)
+    data["sorting"] = {"purity_target": {"metal": 0.9}}
+    assert read_scene(data, "p.json", SceneError).outcome_fields["sorting.purity_target"] == {"metal": 0.9}
+    assert read_scene(data, "p.json", SceneError).outcome_fields["sorting.picking"] == "expected"
+
+
+def test_a_missort_costs_the_given_penalty_else_the_materials_value_else_nothing():
+    data = copy.deepcopy(VISION)
+    data["sorting"]["missort_penalty"] = {"metal": 10}
+    scene = read_scene(data, "p.json", SceneError)
+    assert [scene.penalty(m) for m in ("metal", "wood", "glass")] == [10.0, 2.0, 0.0]
+    scene.penalties.pop("wood")  # a penalty table without the material falls back to its value
+    assert scene.penalty("wood") == 2.0
+
+
+@pytest.mark.parametrize("where", ["program", "real"])
+def test_a_material_or_bin_in_one_scene_only_is_named_with_the_side_that_has_it(where):
+    glass, no_plastic_bin = copy.deepcopy(PAPER), copy.deepcopy(PAPER)
+    glass["materials"]["glass"] = {"value": 4, "color": "white"}
+    no_plastic_bin["bins"] = no_plastic_bin["bins"][1:]
+    no_plastic_bin["cubes"] = [c for c in no_plastic_bin["cubes"] if c["material"] != "plastic"]
+    side = "in the program but not in real.json" if where == "program" else "in real.json but not in the program"
+    for edited, group, name, ahead in (
+        (glass, "materials", "glass", True),
+        (no_plastic_bin, "bins", "plastic", False),
+    ):
+        mine, real = (edited, PAPER) if (where == "program") == ahead else (PAPER, edited)
+        assert _difference(copy.deepcopy(mine), copy.deepcopy(real)) == f"scene: {group}: {name} is {side}"

@@ -47,7 +47,7 @@ def test_a_move_ruckig_cannot_time_is_one_line_naming_the_robot_the_move_to_4_di
     head = "robot arm4: ruckig cannot time the MoveJ [0.1235, 0.0, 0.0, 0.0] -> [1e+30, 0.6543, 0.0, 0.0]: "
     assert text.startswith(head)
     why = text[len(head) :]
-    assert why.startswith("[ruckig]") and len(why) == 160  # ruckig's long report, cut
+    assert why.startswith("[ruckig] ") and len(why) == 160  # ruckig's long report, cut
     assert why == " ".join(why.split())  # on one line, single spaces
 
 

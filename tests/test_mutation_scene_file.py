@@ -290,6 +290,16 @@ REFUSALS = [
     ),
     (
         "line-2",
+        [("feed.size_m", [0.03, 0.02])],
+        "feed.size_m: [0.03, 0.02]: the low end is above the high end",
+    ),
+    (
+        "line-2",
+        [("feed.lateral_m", [0.05, -0.05])],
+        "feed.lateral_m: [0.05, -0.05]: the low end is above the high end",
+    ),
+    (
+        "line-2",
         [("feed.size_m", [0.02, 0.17])],
         "feed.size_m: [0.02, 0.17]: sizes must lie in [0.005, 0.16] m (the belt's width)",
     ),

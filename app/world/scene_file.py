@@ -632,6 +632,9 @@ def _feed(
     if abs(total - 1.0) > MIX_TOL:
         raise SceneError(f"{where}: feed.mix: the shares sum to {total:.9g}, not 1")
     for name, rng_ in (("size_m", fd["size_m"]), ("lateral_m", fd["lateral_m"])):
+        if rng_[0] > rng_[1]:  # said as such, not as a range without a whole millimetre
+            ends = f"[{rng_[0]:g}, {rng_[1]:g}]"
+            raise SceneError(f"{where}: feed.{name}: {ends}: the low end is above the high end")
         lo, hi = math.ceil(rng_[0] / FEED_QUANTUM - 1e-9), math.floor(rng_[1] / FEED_QUANTUM + 1e-9)
         if lo > hi:
             raise SceneError(f"{where}: feed.{name}: [{rng_[0]:g}, {rng_[1]:g}] holds no whole millimetre")

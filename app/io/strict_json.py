@@ -125,7 +125,9 @@ class _Refused(Exception):
 
 
 def _check_tree(data: Any) -> None:
-    """Walk the parsed file without recursion, in document order: depth, unusable numbers, repeated keys."""
+    """Walk the parsed file without recursion for depth, unusable numbers and repeated keys: each container's own
+    entries before what they hold, so the field named is the first of the shallowest problem under a container,
+    not always the first in the file."""
 
     def check(value: Any, path: tuple[Any, ...]) -> None:
         if type(value) is _Unusable:

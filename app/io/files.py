@@ -49,7 +49,7 @@ def check_output_path(path: str | Path, *, flag: str | None = None) -> None:
     if str(path).endswith(("/", os.sep)) or target.is_dir():
         raise OutputPathError(f"{where}: is a folder; give a file name")
     _refuse_special(target, where)
-    folder = target.parent if str(target.parent) else Path(".")
+    folder = target.parent  # "." for a bare name: a Path's parent is never empty
     if not folder.is_dir():
         raise OutputPathError(f"{where}: folder {folder} does not exist")
     if not os.access(folder, os.W_OK | os.X_OK):
@@ -62,7 +62,7 @@ def write_atomic(path: str | Path, write: Callable[[IO], None], *, binary: bool 
     The file ends up with mode 0666 & ~umask, as if `open(path, "w")` had created it.
     """
     path = Path(path)
-    folder = path.parent if str(path.parent) else Path(".")
+    folder = path.parent  # "." for a bare name
     if not folder.is_dir():
         raise FileNotFoundError(f"{path}: folder {folder} does not exist")
     if path.is_dir():  # os.replace would fail naming the temporary file, not the path given
@@ -128,7 +128,7 @@ def check_output_folder(path: str | Path, *, flag: str | None = None, names: Seq
     if target.exists() and not target.is_dir():
         raise OutputPathError(f"{where}: is a file; a several-robot run writes a folder (one program per robot)")
     _refuse_taken_names(target, names, where)
-    parent = target.parent if str(target.parent) else Path(".")
+    parent = target.parent  # "." for a bare name
     if not parent.is_dir():
         raise OutputPathError(f"{where}: folder {parent} does not exist")
     if not os.access(target if target.is_dir() else parent, os.W_OK | os.X_OK):
@@ -142,7 +142,7 @@ def write_folder_atomic(path: str | Path, files: dict[str, str], *, last: str) -
     each file is renamed in, `last` (the manifest naming the others) after every other file.
     """
     target = Path(path)
-    parent = target.parent if str(target.parent) else Path(".")
+    parent = target.parent  # "." for a bare name
     _refuse_taken_names(target, list(files), str(target))  # before any file is written
     if target.is_symlink() and not target.exists():
         raise OutputPathError(f"{target}: is a link to nothing; give a folder")

@@ -78,4 +78,4 @@ def test_a_movej_samples_clamp_to_its_ends_and_a_move_of_no_time_stays_put():
     still = sample_movej(q0, q0, 0.0, np.array([0.0, 0.3, 1.0]), a)
     assert still.shape == (3, 4) and (still == q0).all()
     whole = sample_movej([0, 1, 0, 0], [0, 1, 0, 0], 0.0, np.array([0.0, 1.0]), a)
-    assert whole.dtype == np.float64 and whole.tolist() == [[0.0, 1.0, 0.0, 0.0]] * 2  # whole numbers in, floats out
+    assert whole.dtype == np.float64 and whole.tolist() == [[0.0, 1.0, 0.0, 0.0]] * 2  # whole numbers in: floats

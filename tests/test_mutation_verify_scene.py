@@ -95,6 +95,13 @@ def test_a_line_of_one_robot_or_of_four_projects_and_a_scene_that_is_no_object_i
     assert str(caught.value) == "line.json: robots: must be a list of 1 to 4 robots"
 
 
+def _refusal(data: dict) -> str:
+    """The one line the verifier refuses the scene `data` with, read as p.json."""
+    with pytest.raises(SceneError) as caught:
+        read_scene(data, "p.json", SceneError)
+    return str(caught.value)
+
+
 def _difference(mine: dict, real: dict) -> str | None:
     return scene_difference(
         read_scene(mine, "p.json", SceneError), read_scene(real, "real.json", SceneError), "real.json"
@@ -299,9 +306,7 @@ def test_a_missort_costs_the_penalty_given_for_its_material_or_for_all(penalty, 
 def test_an_outcome_field_no_schema_can_refuse_is_refused_naming_the_field(edit, message):
     data = copy.deepcopy(VISION)
     edit(data)
-    with pytest.raises(SceneError) as caught:
-        read_scene(data, "p.json", SceneError)
-    assert str(caught.value) == f"p.json: {message}"
+    assert _refusal(data) == f"p.json: {message}"
 
 
 NAN = float("nan")
@@ -330,9 +335,7 @@ def test_a_number_that_is_not_finite_is_refused_naming_its_field(edit, field):
     """A dict handed to the verifier (not a JSON file, which cannot hold a NaN) passes the schema with a NaN."""
     data = copy.deepcopy(PAPER)
     edit(data)
-    with pytest.raises(SceneError) as caught:
-        read_scene(data, "p.json", SceneError)
-    assert str(caught.value) == f"p.json: {field}: must be finite numbers"
+    assert _refusal(data) == f"p.json: {field}: must be finite numbers"
 
 
 @pytest.mark.parametrize(
@@ -352,18 +355,14 @@ def test_a_number_that_is_not_finite_is_refused_naming_its_field(edit, field):
 def test_a_scene_the_schema_lets_through_but_no_cell_can_be_is_refused_naming_the_field(edit, message):
     data = copy.deepcopy(PAPER)
     edit(data)
-    with pytest.raises(SceneError) as caught:
-        read_scene(data, "p.json", SceneError)
-    assert str(caught.value) == f"p.json: {message}"
+    assert _refusal(data) == f"p.json: {message}"
 
 
 def test_a_cube_of_a_material_without_a_bin_is_refused():
     data = copy.deepcopy(PAPER)
     del data["bins"][2]  # metal's
     metal = next(k for k, c in enumerate(data["cubes"]) if c["material"] == "metal")
-    with pytest.raises(SceneError) as caught:
-        read_scene(data, "p.json", SceneError)
-    assert str(caught.value) == f"p.json: cubes[{metal}].material: 'metal' has no bin in the scene"
+    assert _refusal(data) == f"p.json: cubes[{metal}].material: 'metal' has no bin in the scene"
 
 
 def test_the_belts_lateral_axis_is_to_the_left_of_its_direction():
